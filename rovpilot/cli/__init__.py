@@ -1,0 +1,66 @@
+"""The ``rovpilot`` command line.
+
+Each sub-command lives in its own module of this package and exposes
+``register(subparsers)``; that function adds its parser and sets ``func`` to a callable
+taking the parsed ``argparse.Namespace`` and returning the process exit code. Command
+modules keep heavy imports inside their ``run`` functions so ``rovpilot --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from rovpilot import __version__
+
+#: Sub-command modules, in the order ``--help`` lists them.
+COMMAND_MODULES: tuple[str, ...] = (
+    "run",
+    "sim",
+    "mission",
+    "compare",
+    "tune",
+    "sitl",
+    "analyze",
+    "log",
+    "bench",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the top-level parser with every available sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="rovpilot",
+        description="Autopilot, simulator and log analyser for aquaculture cleaning ROVs.",
+    )
+    parser.add_argument("--version", action="version", version=f"rovpilot {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"rovpilot.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"rovpilot.cli.{name}":
+                continue  # command not built yet
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rovpilot`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

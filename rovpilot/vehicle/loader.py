@@ -6,6 +6,7 @@ reason. Presets ship as package data in ``rovpilot/vehicle/presets/``.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
@@ -68,9 +69,17 @@ def loads_vehicle(text: str, source: str = "<string>") -> VehicleParams:
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        line = getattr(exc, "lineno", None)
-        raise VehicleConfigError(source, "toml", str(exc), line=line) from exc
+        raise VehicleConfigError(source, "toml", str(exc), line=toml_error_line(exc)) from exc
     return _Builder(source).build(doc)
+
+
+def toml_error_line(exc: tomllib.TOMLDecodeError) -> int | None:
+    """Line number of a TOML syntax error (``lineno`` on Python >= 3.14, else the message)."""
+    line = getattr(exc, "lineno", None)
+    if isinstance(line, int):
+        return line
+    match = re.search(r"at line (\d+)", str(exc))
+    return int(match.group(1)) if match else None
 
 
 class _Builder:

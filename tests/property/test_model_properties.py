@@ -8,8 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from rovpilot.vehicle import VehicleModel, load_preset
-from rovpilot.vehicle import gnc
+from rovpilot.vehicle import VehicleModel, gnc, load_preset
 
 PRESETS = ["paper-rov", "bluerov2-heavy"]
 velocities = arrays(np.float64, 6, elements=st.floats(-3.0, 3.0, allow_nan=False))

@@ -1,0 +1,172 @@
+"""The navigator: fuses what an ArduSub companion receives into one ``StateEstimate``.
+
+- Attitude and body rates come from the autopilot's own estimate (ATTITUDE), which
+  already fuses its IMU; the navigator takes them as they are.
+- Translation is three ``AxisFilter`` s in NED, propagated with the accelerometer
+  (specific force rotated to NED plus gravity, RAW_IMU / SCALED_IMU2) and corrected by
+  depth (from pressure), by an optional position/velocity source (a DVL's
+  LOCAL_POSITION_NED) and by an optional rangefinder (DISTANCE_SENSOR) whose echo from a
+  known tank face fixes the coordinate normal to that face.
+
+Every method takes the vehicle time ``t`` (s) of its sample: no clocks, no I/O. Frames:
+NED world with the tank's corner as origin, FRD body, SI units, radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rovpilot.estimation.axis_filter import AxisFilter
+from rovpilot.typedefs import StateEstimate
+from rovpilot.vehicle.gnc import Rzyx, ssa
+from rovpilot.world import Tank
+
+GRAVITY = 9.80665  # m/s^2, what the accelerometer's "1 g" means
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Noise levels (standard deviations) the filters assume, and health limits."""
+
+    accel_noise: float = 0.05  # m/s^2/sqrt(Hz), process noise incl. accelerometer bias
+    velocity_decay: float = 0.2  # 1/s, see AxisFilter
+    depth_sigma: float = 0.05  # m
+    position_sigma: float = 0.05  # m (DVL-like position)
+    velocity_sigma: float = 0.02  # m/s (DVL-like velocity)
+    range_sigma: float = 0.02  # m
+    range_min_cosine: float = 0.7  # beam must be this close to a face's normal
+    range_gate: float = 1.0  # m, innovations larger than this are rejected as outliers
+    max_position_sigma: float = 50.0  # m, beyond this the estimate is invalid
+    stale_after: float = 1.0  # s without attitude makes the estimate invalid
+
+
+class Navigator:
+    """State estimator for one vehicle; see the module docstring."""
+
+    def __init__(self, config: EstimatorConfig | None = None, tank: Tank | None = None) -> None:
+        self.config = config or EstimatorConfig()
+        self.tank = tank
+        c = self.config
+        self.axes = [AxisFilter(c.accel_noise, c.velocity_decay) for _ in range(3)]
+        self.attitude = np.zeros(3)
+        self.rates = np.zeros(3)
+        self._accel_ned = np.zeros(3)
+        self._t = 0.0
+        self._t_attitude = -math.inf
+        self.rejected = 0
+        self._estimate = StateEstimate()
+
+    def reset(self, t: float, eta0: ArrayLike, position_sigma: float = 0.01) -> None:
+        """Start at time ``t`` (s) from a known pose ``eta0`` (e.g. the mission's start)."""
+        e = np.asarray(eta0, dtype=float)
+        for i, axis in enumerate(self.axes):
+            axis.reset(float(e[i]), 0.0, position_sigma**2, 1e-4)
+        self.attitude[:] = e[3:6]
+        self.rates[:] = 0.0
+        self._accel_ned[:] = 0.0
+        self._t = t
+        self._t_attitude = t
+        self.rejected = 0
+
+    # --- propagation ----------------------------------------------------------------------
+    def predict(self, t: float) -> None:
+        """Propagate the translational filters to time ``t`` (s) with the last acceleration."""
+        dt = t - self._t
+        if dt <= 0.0:
+            return
+        for i, axis in enumerate(self.axes):
+            axis.predict(dt, float(self._accel_ned[i]))
+        self._t = t
+
+    # --- measurements ---------------------------------------------------------------------
+    def update_attitude(self, t: float, rpy: ArrayLike, rates: ArrayLike) -> None:
+        """The autopilot's attitude (rad, NED zyx Euler) and body rates (rad/s)."""
+        self.predict(t)
+        self.attitude[:] = np.asarray(rpy, dtype=float)
+        self.rates[:] = np.asarray(rates, dtype=float)
+        self._t_attitude = t
+
+    def update_imu(self, t: float, specific_force_body: ArrayLike) -> None:
+        """Accelerometer specific force (m/s^2, body FRD; reads (0, 0, -g) at rest)."""
+        self.predict(t)
+        f = np.asarray(specific_force_body, dtype=float)
+        R = Rzyx(*self.attitude)
+        self._accel_ned[:] = R @ f
+        self._accel_ned[2] += GRAVITY
+
+    def update_depth(self, t: float, depth: float) -> None:
+        """Depth below the surface (m, positive down) from the pressure sensor."""
+        self.predict(t)
+        self.axes[2].update_position(depth, self.config.depth_sigma**2)
+
+    def update_position(self, t: float, position_ned: ArrayLike,
+                        sigma: float | None = None) -> None:
+        """A NED position fix (m) from a DVL-like source (LOCAL_POSITION_NED)."""
+        self.predict(t)
+        var = (self.config.position_sigma if sigma is None else sigma) ** 2
+        p = np.asarray(position_ned, dtype=float)
+        for i in range(3):
+            if math.isfinite(p[i]):
+                self.axes[i].update_position(float(p[i]), var)
+
+    def update_velocity(self, t: float, velocity_ned: ArrayLike) -> None:
+        """A NED velocity (m/s) from a DVL-like source."""
+        self.predict(t)
+        v = np.asarray(velocity_ned, dtype=float)
+        for i in range(3):
+            if math.isfinite(v[i]):
+                self.axes[i].update_velocity(float(v[i]), self.config.velocity_sigma**2)
+
+    def update_range(self, t: float, distance: float, beam_body: ArrayLike,
+                     offset_body: ArrayLike = (0.0, 0.0, 0.0)) -> bool:
+        """A rangefinder echo ``distance`` (m) along ``beam_body`` (body frame) from a sensor
+        mounted at ``offset_body``. Fixes the coordinate normal to the tank face the beam
+        hits, if the beam is close enough to that face's normal. Returns True if fused."""
+        if self.tank is None or not math.isfinite(distance):
+            return False
+        self.predict(t)
+        R = Rzyx(*self.attitude)
+        b = R @ np.asarray(beam_body, dtype=float)
+        b /= np.linalg.norm(b)
+        origin_offset = R @ np.asarray(offset_body, dtype=float)
+        axis = int(np.argmax(np.abs(b)))
+        if abs(b[axis]) < self.config.range_min_cosine:
+            return False
+        face = self.tank.size[axis] if b[axis] > 0.0 else 0.0
+        measured = face - distance * b[axis] - origin_offset[axis]
+        f = self.axes[axis]
+        if abs(measured - f.p) > self.config.range_gate + 3.0 * math.sqrt(f.P00):
+            self.rejected += 1
+            return False
+        f.update_position(measured, self.config.range_sigma**2)
+        return True
+
+    # --- output ---------------------------------------------------------------------------
+    def estimate(self, t: float) -> StateEstimate:
+        """The state at time ``t`` (s); the returned object is reused between calls."""
+        self.predict(t)
+        est = self._estimate
+        est.t = t
+        for i, axis in enumerate(self.axes):
+            est.eta[i] = axis.p
+        est.eta[3] = self.attitude[0]
+        est.eta[4] = self.attitude[1]
+        est.eta[5] = ssa(self.attitude[2])
+        v_ned = np.array([a.v for a in self.axes])
+        est.nu[0:3] = Rzyx(*self.attitude).T @ v_ned
+        est.nu[3:6] = self.rates
+        sigma = max(math.sqrt(a.P00) for a in self.axes)
+        est.valid = bool(
+            np.all(np.isfinite(est.eta)) and np.all(np.isfinite(est.nu))
+            and sigma < self.config.max_position_sigma
+            and t - self._t_attitude <= self.config.stale_after
+        )
+        return est
+
+    def position_sigma(self) -> np.ndarray:
+        """Standard deviation of the position estimate per NED axis (m)."""
+        return np.array([math.sqrt(max(a.P00, 0.0)) for a in self.axes])

@@ -1,0 +1,106 @@
+"""The navigator against plant truth with synthetic, seeded sensor noise."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rovpilot.estimation import EstimatorConfig, Navigator
+from rovpilot.estimation.axis_filter import AxisFilter
+from rovpilot.vehicle import load_preset
+from rovpilot.vehicle.gnc import Rzyx
+from rovpilot.vehicle.plant import Plant
+from rovpilot.world import pool
+
+G = 9.80665
+
+
+def _specific_force(plant: Plant) -> np.ndarray:
+    """What an ideal accelerometer reads: R^T (a_ned - g_ned), a_ned from the plant."""
+    R = Rzyx(*plant.eta[3:])
+    nu = plant.nu
+    # a_body = nu_dot(lin) + omega x v
+    a_body = plant.nu_dot[:3] + np.cross(nu[3:], nu[:3])
+    return a_body - R.T @ np.array([0.0, 0.0, G])
+
+
+def _fly(use_range: bool, seconds: float = 60.0, accel_bias: float = 0.02) -> float:
+    """Fly a slow sway/surge manoeuvre in the pool; return the max |y error| (m)."""
+    rng = np.random.default_rng(0)
+    tank = pool()
+    plant = Plant(load_preset("paper-rov"), 0.005)
+    eta0 = np.array([10.0, 1.0, 1.5, 0.0, 0.0, 0.0])
+    plant.reset(eta0=eta0)
+    nav = Navigator(EstimatorConfig(), tank=tank)
+    nav.reset(0.0, eta0)
+    cmd = np.array([0.0, 0.0, 0.0, 0.0, 3.85, 3.85, 1.5, 1.5])
+    worst = 0.0
+    for k in range(int(seconds / 0.02)):
+        plant.advance(cmd, 0.02)
+        t = plant.t
+        nav.update_attitude(t, plant.eta[3:] + rng.normal(0, 0.002, 3), plant.nu[3:])
+        nav.update_imu(t, _specific_force(plant) + accel_bias + rng.normal(0, 0.02, 3))
+        if k % 5 == 0:
+            nav.update_depth(t, plant.eta[2] + rng.normal(0, 0.05))
+        if use_range and k % 5 == 0:
+            d = tank.ray_distance(plant.eta[:3], Rzyx(*plant.eta[3:]) @ [0.0, 1.0, 0.0])
+            nav.update_range(t, d + rng.normal(0, 0.01), (0.0, 1.0, 0.0))
+        est = nav.estimate(t)
+        assert est.valid
+        worst = max(worst, abs(est.eta[1] - plant.eta[1]))
+        assert abs(est.eta[2] - plant.eta[2]) < 0.1
+    assert plant.eta[1] - eta0[1] > 3.0  # it really moved sideways
+    return worst
+
+
+def test_rangefinder_bounds_cross_wall_error() -> None:
+    with_range = _fly(use_range=True)
+    without = _fly(use_range=False)
+    assert with_range < 0.05, with_range
+    assert without > 3 * with_range  # dead reckoning alone drifts
+
+
+def test_depth_converges_when_stationary() -> None:
+    rng = np.random.default_rng(1)
+    nav = Navigator()
+    nav.reset(0.0, [1.0, 1.0, 4.0, 0, 0, 0], position_sigma=1.0)
+    for k in range(1, 501):
+        t = k * 0.02
+        nav.update_attitude(t, [0, 0, 0], [0, 0, 0])
+        nav.update_imu(t, [0.0, 0.0, -G])
+        nav.update_depth(t, 5.0 + rng.normal(0, 0.05))
+    est = nav.estimate(10.0)
+    assert est.eta[2] == pytest.approx(5.0, abs=0.03)
+    assert np.allclose(est.eta[:2], [1.0, 1.0], atol=1e-9)
+
+
+def test_outlier_echo_rejected() -> None:
+    nav = Navigator(tank=pool())
+    nav.reset(0.0, [10.0, 2.0, 1.0, 0, 0, 0])
+    nav.update_attitude(0.01, [0, 0, 0], [0, 0, 0])
+    assert nav.update_range(0.01, 4.0, (0.0, 1.0, 0.0))  # y = 6 - 4 = 2: consistent
+    assert not nav.update_range(0.02, 0.5, (0.0, 1.0, 0.0))  # a fish, not the wall
+    assert nav.rejected == 1
+    assert not nav.update_range(0.03, 3.0, (0.7, 0.7, 0.0))  # too oblique to trust
+
+
+def test_stale_attitude_and_nan_make_estimate_invalid() -> None:
+    nav = Navigator()
+    nav.reset(0.0, np.zeros(6))
+    nav.update_attitude(0.0, [0, 0, 0], [0, 0, 0])
+    assert nav.estimate(0.5).valid
+    assert not nav.estimate(5.0).valid
+    nav.update_attitude(5.0, [math.nan, 0, 0], [0, 0, 0])
+    assert not nav.estimate(5.0).valid
+
+
+def test_axis_filter_velocity_update() -> None:
+    f = AxisFilter(accel_noise=0.1)
+    f.reset(0.0, 0.0, 1.0, 1.0)
+    for _ in range(50):
+        f.predict(0.1, 0.0)
+        f.update_velocity(0.5, 0.01**2)
+    assert f.v == pytest.approx(0.5, abs=0.01)
+    assert f.P00 > 0 and f.P11 > 0 and f.P00 * f.P11 >= f.P01**2

@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from rovpilot.vehicle.params import FloatArray
+from rovpilot.vehicle.supply import common_scale
 
 # Offsets into the packed parameter vector P.
 O_M = 0  # total inertia M (6x6, row-major)
@@ -93,49 +94,32 @@ def _coriolis_force(P: FloatArray, o: int, nu: FloatArray, out: FloatArray) -> N
     out[5] += (v1x * a[1] - v1y * a[0]) + (v2x * b[1] - v2y * b[0])
 
 
+_common_scale = numba.njit(cache=True)(common_scale)
+
+
 @numba.njit(cache=True)
 def thrust_target(P: FloatArray, cmd: FloatArray, f_target: FloatArray) -> float:
     """Clamp commanded thrusts to the thruster limits, then scale all of them by one factor
-    so the total supply current stays within the limit. Writes ``f_target``; returns the
-    supply scale factor in (0, 1]."""
+    so the total supply current stays within the limit (``supply.common_scale``). Writes
+    ``f_target``; returns the supply scale factor in (0, 1]."""
     n = int(P[O_N])
     fmaxf, fmaxr = P[O_FMAXF], P[O_FMAXR]
-    cf, pf, cr, pr = P[O_CF], P[O_PF], P[O_CR], P[O_PR]
-    total = 0.0
+    i_fwd = 0.0
+    i_rev = 0.0
     for i in range(n):
         f = cmd[i]
         if not math.isfinite(f):
             f = 0.0
         f = min(max(f, -fmaxr), fmaxf)
         f_target[i] = f
-        total += cf * f**pf if f >= 0.0 else cr * (-f) ** pr
-    ilim = P[O_ILIM]
-    if total <= ilim or total <= 0.0:
-        return 1.0
-    # Solve sum_i c_i (s |f_i|)^p_i = ilim for s in (0, 1) by Newton from below.
-    s = (ilim / total) ** (1.0 / max(pf, pr))
-    for _ in range(30):
-        g = -ilim
-        dg = 0.0
+        if f >= 0.0:
+            i_fwd += P[O_CF] * f ** P[O_PF]
+        else:
+            i_rev += P[O_CR] * (-f) ** P[O_PR]
+    s = _common_scale(i_fwd, P[O_PF], i_rev, P[O_PR], P[O_ILIM])
+    if s < 1.0:
         for i in range(n):
-            f = f_target[i]
-            if f >= 0.0:
-                term = cf * (s * f) ** pf
-                g += term
-                dg += pf * term / s if s > 0.0 else 0.0
-            else:
-                term = cr * (-s * f) ** pr
-                g += term
-                dg += pr * term / s if s > 0.0 else 0.0
-        if dg <= 0.0:
-            break
-        step = g / dg
-        s -= step
-        if abs(step) < 1e-13:
-            break
-    s = min(max(s, 0.0), 1.0)
-    for i in range(n):
-        f_target[i] *= s
+            f_target[i] *= s
     return s
 
 

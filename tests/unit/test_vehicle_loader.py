@@ -120,7 +120,7 @@ def _edit(old: str, new: str) -> str:
          "rank(B) = 5"),
         ("channel = 16", "channel = 9", "thrusters.unit[7].channel", "used twice"),
         ("format = 1", "format = 7", "format", "unsupported format"),
-        ("supply_current_limit = 25.0", "supply_current_limit = 0.0",
+        ("supply_current_limit = 28.0", "supply_current_limit = 0.0",
          "thrusters.supply_current_limit", "must be > 0"),
     ],
 )

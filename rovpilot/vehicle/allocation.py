@@ -1,0 +1,257 @@
+"""Thrust allocation: generalized force tau (6, body frame, N and N m) to n thrusts (N).
+
+Method:
+1. Weighted pseudo-inverse f0 = W^-1 B^T (B W^-1 B^T)^-1 tau (precomputed matrix): the
+   allocation with the least weighted effort sum w_i f_i^2. Inside the limits: done.
+2. Otherwise move inside the null space of B (n - 6 dimensions; 2 for eight thrusters):
+   f = f0 + N z changes no component of tau. Among the z that bring every thruster inside
+   [-f_max_rev, f_max_fwd], take the one of least weighted effort (N is W-orthonormal, so
+   that is the least |z|): an exact projection of the origin onto a small polygon, found by
+   enumerating the candidate active sets (precomputed linear maps, one matrix product).
+3. If no z does it, the demand is infeasible: scale tau along its own direction to the
+   largest feasible multiple s tau, s in [0, 1), by solving the small linear programme
+   max s subject to -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex enumeration in
+   n - 5 unknowns).
+The thrusters at a limit are flagged; the controller uses that for anti-windup.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rovpilot.vehicle.geometry import thrust_matrix
+
+if TYPE_CHECKING:
+    from rovpilot.vehicle.params import VehicleParams
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+_REL_TOL = 1e-9  # relative tolerance on the thrust limits in the feasibility tests
+_FLAG_REL_TOL = 1e-6  # a thruster within this fraction of full thrust of a limit is 'at' it
+_MAX_CANDIDATES = 20000  # guard against enumerating huge null spaces (many thrusters)
+
+
+class AllocationResult(NamedTuple):
+    """Thrusts (N, one per thruster), which are at a limit, the tau they really produce
+    (6, body frame) and the factor the demand was scaled by (1.0 = fully achieved)."""
+
+    thrust: FloatArray
+    saturated: BoolArray
+    tau_achieved: FloatArray
+    scale: float
+
+
+def _limits(value: ArrayLike, n: int, name: str) -> FloatArray:
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,)).copy()
+    except ValueError as exc:
+        raise ValueError(f"Allocator: {name} must be a number or {n} numbers, "
+                         f"got {value!r}") from exc
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+        raise ValueError(f"Allocator: {name} must be finite and > 0 for every thruster, "
+                         f"got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+class Allocator:
+    """Maps tau (6,) to thrusts (n,) within asymmetric limits, keeping tau's direction.
+
+    ``model_or_B``: a 6 x n thrust configuration matrix (tau = B f) or anything with a
+    ``.B`` attribute (``VehicleModel``). ``f_max_fwd`` / ``f_max_rev``: forward and reverse
+    thrust magnitudes (N, > 0), scalars or one per thruster. ``weights``: positive effort
+    weights w_i (default 1); a larger weight makes a thruster work less.
+    """
+
+    def __init__(self, model_or_B: ArrayLike | object, f_max_fwd: ArrayLike,
+                 f_max_rev: ArrayLike, weights: ArrayLike | None = None) -> None:
+        raw = getattr(model_or_B, "B", model_or_B)
+        B = np.array(raw, dtype=np.float64)
+        if B.ndim != 2 or B.shape[0] != 6 or B.shape[1] < 6:
+            raise ValueError(f"Allocator: B must be 6 x n with n >= 6, got shape {B.shape}")
+        if not np.all(np.isfinite(B)):
+            raise ValueError("Allocator: B must be finite")
+        n = B.shape[1]
+        if weights is None:
+            w = np.ones(n)
+        else:
+            w = np.array(weights, dtype=np.float64).reshape(-1)
+            if w.shape != (n,) or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
+                raise ValueError(f"Allocator: weights must be {n} finite positive numbers, "
+                                 f"got {weights!r}")
+        w_isqrt = 1.0 / np.sqrt(w)
+        Bs = B * w_isqrt  # B W^-1/2
+        _, sv, vt = np.linalg.svd(Bs)
+        rank = int(np.sum(sv > 1e-10 * sv[0]))
+        if rank < 6:
+            raise ValueError(f"Allocator: rank(B) = {rank} < 6: not every DOF is actuated")
+        self.n = n
+        self.B: FloatArray = B
+        self.B.setflags(write=False)
+        self.f_max_fwd = _limits(f_max_fwd, n, "f_max_fwd")
+        self.f_max_rev = _limits(f_max_rev, n, "f_max_rev")
+        self._hi = self.f_max_fwd
+        self._lo = -self.f_max_rev
+        f_scale = float(max(self._hi.max(), -self._lo.min()))
+        self._tol = _REL_TOL * f_scale
+        self._flag_tol = _FLAG_REL_TOL * f_scale
+        # f0 = W^-1 B^T (B W^-1 B^T)^-1 tau
+        self.pinv: FloatArray = (w_isqrt[:, None] * np.linalg.pinv(Bs))
+        self.pinv.setflags(write=False)
+        # W-orthonormal null-space basis (n, k): B N = 0, N^T W N = I
+        self.null_space: FloatArray = w_isqrt[:, None] * vt[rank:].T
+        self.null_space.setflags(write=False)
+        self._prepare_projection()
+        self._prepare_lp()
+
+    @classmethod
+    def from_params(cls, params: VehicleParams, voltage: float | None = None,
+                    weights: ArrayLike | None = None) -> Allocator:
+        """Allocator of a vehicle with T200 limits at ``voltage`` (V; default the nominal)."""
+        from rovpilot.vehicle import t200
+
+        layout = params.thrusters
+        volt = layout.voltage if voltage is None else voltage
+        f_fwd, f_rev = t200.thrust_limits(volt)
+        return cls(thrust_matrix(layout.positions, layout.directions), f_fwd, f_rev, weights)
+
+    # --- precomputation --------------------------------------------------------------------
+    def _prepare_projection(self) -> None:
+        """Linear maps z_S = G_S^T (G_S G_S^T)^-1 h_S for every candidate active set S.
+
+        Constraints G z <= h with G = [N; -N], h = [hi - f0; f0 - lo]; the least-|z| point
+        of the polygon is the projection of 0 onto the affine hull of some active set.
+        """
+        N = self.null_space
+        k = N.shape[1]
+        G = np.vstack([N, -N])
+        scale = max(float(np.abs(G).max()), 1e-300) if k else 1.0
+        rows = [i for i in range(G.shape[0]) if k and np.linalg.norm(G[i]) > 1e-12 * scale]
+        maps: list[FloatArray] = [np.zeros((k, G.shape[0]))] if k else []  # z = 0
+        for size in range(1, k + 1):
+            count = math.comb(len(rows), size)
+            if count > _MAX_CANDIDATES:
+                raise ValueError(f"Allocator: null space of dimension {k} is too large to "
+                                 "enumerate; use fewer thrusters")
+            for subset in itertools.combinations(rows, size):
+                Gs = G[list(subset)]
+                gram = Gs @ Gs.T
+                if np.linalg.cond(gram) > 1e10:
+                    continue
+                full = np.zeros((k, G.shape[0]))
+                full[:, list(subset)] = Gs.T @ np.linalg.inv(gram)
+                maps.append(full)
+        self._G = G
+        self._proj = np.vstack(maps) if maps else np.zeros((0, G.shape[0]))
+        self._n_cand = len(maps)
+
+    def _prepare_lp(self) -> None:
+        """Precomputed vertex candidates of max s (see ``_max_feasible_scale``).
+
+        A vertex is fixed by k + 1 active rows sigma_j (s f0_i + N_i z) = b_j, with
+        sigma = +1 for thruster i's upper limit (b = hi_i) and -1 for its lower limit
+        (b = -lo_i). Rows i and n + i are never active together, and the bounds
+        0 <= s <= 1 never at the optimum (s = 0 is interior, s = 1 was infeasible), so a
+        candidate is k + 1 distinct thrusters and one side of each. Writing the system as
+        [x | M] (s, z) = b with x = sigma f0 (depends on tau) and M = sigma N (constant),
+        Cramer's rule gives s = (b . q) / (x . q) with q the signed minors of M, and then
+        z = M^+ (b - s x): only a few vectorised products per call.
+        """
+        N = self.null_space
+        n, k = N.shape
+        count = math.comb(n, k + 1) * 2 ** (k + 1)
+        if count > _MAX_CANDIDATES:
+            raise ValueError(f"Allocator: null space of dimension {k} is too large to "
+                             "enumerate; use fewer thrusters")
+        thr_list, sgn_list = [], []
+        for thr in itertools.combinations(range(n), k + 1):
+            for sides in itertools.product((1.0, -1.0), repeat=k + 1):
+                thr_list.append(thr)
+                sgn_list.append(sides)
+        thr_arr = np.array(thr_list, dtype=np.intp).reshape(-1, k + 1)
+        sgn_arr = np.array(sgn_list).reshape(-1, k + 1)
+        M = sgn_arr[..., None] * N[thr_arr]  # (m, k+1, k)
+        rows = np.arange(k + 1)
+        q = np.stack([(-1.0) ** j * np.linalg.det(M[:, rows != j, :]) for j in rows], axis=1)
+        b = np.where(sgn_arr > 0.0, self._hi[thr_arr], -self._lo[thr_arr])
+        scale = max(float(np.abs(N).max()), 1.0) ** k if k else 1.0
+        keep = np.abs(q).max(axis=1) > 1e-10 * scale  # M of full column rank
+        self._lp_thr = thr_arr[keep]
+        self._lp_sgn = sgn_arr[keep]
+        self._lp_q = q[keep]
+        self._lp_b = b[keep]
+        self._lp_num = np.einsum("ij,ij->i", b[keep], q[keep])
+        self._lp_pinv = np.linalg.pinv(M[keep]) if k else np.zeros((int(keep.sum()), 0, 1))
+
+    # --- allocation ---------------------------------------------------------------------------
+    def allocate(self, tau: ArrayLike) -> AllocationResult:
+        """Thrusts for the generalized force ``tau`` (6,: X Y Z N, K M N N m, body frame)."""
+        t = np.asarray(tau, dtype=np.float64)
+        if t.shape != (6,):
+            raise ValueError(f"Allocator.allocate: tau must have shape (6,), got {t.shape}")
+        if not np.isfinite(t).all():
+            raise ValueError(f"Allocator.allocate: tau must be finite, got {t.tolist()}")
+        f0 = self.pinv @ t
+        hi, lo, tol = self._hi, self._lo, self._tol
+        if (f0 <= hi + tol).all() and (f0 >= lo - tol).all():
+            f = np.minimum(np.maximum(f0, lo), hi)
+            flag = self._flag_tol
+            return AllocationResult(f, (f >= hi - flag) | (f <= lo + flag), t.copy(), 1.0)
+        return self._saturated(t, f0)
+
+    def _saturated(self, t: FloatArray, f0: FloatArray) -> AllocationResult:
+        hi, lo, flag = self._hi, self._lo, self._flag_tol
+        scale = 1.0
+        z = self._least_null_move(f0)
+        if z is None:
+            scale, z_vertex = self._max_feasible_scale(f0)
+            # at the largest scale the feasible z form a point or a segment: prefer its
+            # least-effort point; the LP vertex is the fallback (round-off at a point)
+            z = self._least_null_move(scale * f0)
+            if z is None:
+                z = z_vertex
+        f = scale * f0 + self.null_space @ z
+        f = np.minimum(np.maximum(f, lo), hi)
+        saturated = (f >= hi - flag) | (f <= lo + flag)
+        return AllocationResult(f, saturated, self.B @ f, float(scale))
+
+    def _least_null_move(self, f0: FloatArray) -> FloatArray | None:
+        """Least-|z| null-space move that puts f0 + N z inside the limits, or None."""
+        if self._n_cand == 0:
+            return None
+        h = np.concatenate([self._hi - f0, f0 - self._lo])
+        k = self.null_space.shape[1]
+        Z = (self._proj @ h).reshape(self._n_cand, k)
+        ok = np.all(Z @ self._G.T - h <= self._tol, axis=1)
+        if not ok.any():
+            return None
+        norms = np.einsum("ij,ij->i", Z, Z)
+        norms[~ok] = np.inf
+        return Z[int(np.argmin(norms))]
+
+    def _max_feasible_scale(self, f0: FloatArray) -> tuple[float, FloatArray]:
+        """max s in [0, 1] with lo <= s f0 + N z <= hi for some z: (s, z) by vertex
+        enumeration (exact); ties in s are broken by the least |z| (least effort)."""
+        x = self._lp_sgn * f0[self._lp_thr]  # (m, k+1)
+        den = np.einsum("ij,ij->i", x, self._lp_q)
+        ok = np.abs(den) > 1e-12 * np.abs(self._lp_num).max()
+        s_all = self._lp_num[ok] / den[ok]
+        rhs = self._lp_b[ok] - s_all[:, None] * x[ok]
+        z_all = np.einsum("ijk,ik->ij", self._lp_pinv[ok], rhs)
+        f_all = s_all[:, None] * f0 + z_all @ self.null_space.T  # (m', n)
+        feasible = (np.all(f_all - self._hi <= self._tol, axis=1)
+                    & np.all(self._lo - f_all <= self._tol, axis=1) & (s_all >= 0.0))
+        if not feasible.any():  # cannot happen (the feasible set is a bounded polytope)
+            return 0.0, np.zeros(self.null_space.shape[1])
+        s_ok, z_ok = s_all[feasible], z_all[feasible]
+        s_best = float(s_ok.max())
+        near = s_ok >= s_best - 1e-12
+        z_near = z_ok[near]
+        pick = z_near[int(np.argmin(np.einsum("ij,ij->i", z_near, z_near)))]
+        return min(s_best, 1.0), pick

@@ -1,0 +1,302 @@
+"""The autopilot's protocol logic: arming, modes, parameters, commands, RC overrides, the
+GCS failsafe and the per-link stream requests. Transport-free: replies go through the
+``reply`` callable of the link a message came from, notices to every link through
+``broadcast``. Time ``now`` is simulated time in seconds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from firmware_sim.modes import BOOT_MODE, MODE_NAMES, MODES, POSITION_MODES
+from firmware_sim.params import ParameterStore
+from firmware_sim.rc import RcInput
+from firmware_sim.streams import AUTOPILOT_VERSION, StreamSchedule, group_members
+
+Send = Callable[[mavlink.MAVLink_message], None]
+
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_GET_MESSAGE_INTERVAL = 510
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_CMD_REQUEST_MESSAGE = 512
+MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
+MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_DENIED = 2
+MAV_RESULT_UNSUPPORTED = 3
+MAV_RESULT_FAILED = 4
+MAV_SEVERITY_CRITICAL = 2
+MAV_SEVERITY_WARNING = 4
+MAV_SEVERITY_INFO = 6
+FS_GCS_DISABLED, FS_GCS_WARN, FS_GCS_DISARM, FS_GCS_HOLD, FS_GCS_SURFACE = range(5)
+AUTOPILOT_COMPONENT = 1
+
+
+@dataclass
+class AutopilotCounters:
+    """Protocol counters (reported in SYS_STATUS and on exit)."""
+
+    overrides_accepted: int = 0
+    overrides_ignored: int = 0
+    commands: int = 0
+    unhandled: int = 0
+    gcs_failsafes: int = 0
+
+
+class Autopilot:
+    """ArduSub's behaviour towards the ground station and the companion."""
+
+    def __init__(
+        self,
+        params: ParameterStore,
+        broadcast: Send,
+        request_message: Callable[[int, Send], bool],
+        has_position: bool,
+    ) -> None:
+        self.params = params
+        self.broadcast = broadcast
+        self.request_message = request_message
+        self.has_position = has_position
+        self.system_id = params.get_int("SYSID_THISMAV")
+        self.rc = RcInput()
+        self.armed = False
+        self.mode = BOOT_MODE
+        self.gcs_last_seen: float | None = None
+        self.gcs_failsafe = False
+        self.counters = AutopilotCounters()
+        self.servo_functions = [params.get_int(f"SERVO{n}_FUNCTION") for n in range(1, 17)]
+        self._handlers: dict[str, Callable[[mavlink.MAVLink_message, float, Send, object],
+                                           None]] = {
+            "HEARTBEAT": self._heartbeat,
+            "RC_CHANNELS_OVERRIDE": self._rc_override,
+            "MANUAL_CONTROL": self._manual_control,
+            "PARAM_REQUEST_LIST": self._param_request_list,
+            "PARAM_REQUEST_READ": self._param_request_read,
+            "PARAM_SET": self._param_set,
+            "COMMAND_LONG": self._command,
+            "COMMAND_INT": self._command,
+            "SET_MODE": self._set_mode_message,
+            "REQUEST_DATA_STREAM": self._request_data_stream,
+            "TIMESYNC": self._timesync,
+            "MISSION_REQUEST_LIST": self._mission_request_list,
+        }
+
+    # --- dispatch -----------------------------------------------------------------------
+    def handle(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+               schedule: StreamSchedule | None) -> None:
+        """Act on one received message."""
+        handler = self._handlers.get(msg.get_type())
+        if handler is None:
+            self.counters.unhandled += 1
+            return
+        handler(msg, now, reply, schedule)
+
+    def _for_me(self, msg: mavlink.MAVLink_message) -> bool:
+        target = getattr(msg, "target_system", 0)
+        comp = getattr(msg, "target_component", 0)
+        return target in (0, self.system_id) and comp in (0, AUTOPILOT_COMPONENT)
+
+    @property
+    def gcs_sysid(self) -> int:
+        """SYSID_MYGCS / MAV_GCS_SYSID."""
+        return self.params.get_int("SYSID_MYGCS")
+
+    def _gcs_seen(self, now: float) -> None:
+        self.gcs_last_seen = now
+
+    def text(self, severity: int, text: str) -> None:
+        """Broadcast a STATUSTEXT (truncated to 50 characters)."""
+        self.broadcast(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
+
+    # --- GCS traffic and overrides ------------------------------------------------------
+    def _heartbeat(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                   schedule: object) -> None:
+        if msg.get_srcSystem() == self.gcs_sysid:
+            self._gcs_seen(now)
+
+    def _manual_control(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                        schedule: object) -> None:
+        if msg.get_srcSystem() == self.gcs_sysid and msg.target in (0, self.system_id):
+            self._gcs_seen(now)  # pilot input itself is not mixed (no attitude control)
+
+    def _rc_override(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                     schedule: object) -> None:
+        if msg.get_srcSystem() != self.gcs_sysid or not self._for_me(msg):
+            self.counters.overrides_ignored += 1
+            return
+        self._gcs_seen(now)
+        m = msg
+        channels = [m.chan1_raw, m.chan2_raw, m.chan3_raw, m.chan4_raw, m.chan5_raw,
+                    m.chan6_raw, m.chan7_raw, m.chan8_raw, m.chan9_raw, m.chan10_raw,
+                    m.chan11_raw, m.chan12_raw, m.chan13_raw, m.chan14_raw, m.chan15_raw,
+                    m.chan16_raw]
+        self.rc.apply_override(channels, now, self.params.get("RC_OVERRIDE_TIME"))
+        self.counters.overrides_accepted += 1
+
+    def update(self, now: float) -> None:
+        """Once per tick before the outputs are computed: override expiry, GCS failsafe."""
+        self.rc.expire(now, self.params.get("RC_OVERRIDE_TIME"))
+        action = self.params.get_int("FS_GCS_ENABLE")
+        if self.gcs_last_seen is None or action == FS_GCS_DISABLED:
+            return
+        lost = now - self.gcs_last_seen >= self.params.get("FS_GCS_TIMEOUT")
+        if not lost:
+            if self.gcs_failsafe:
+                self.gcs_failsafe = False
+                self.text(MAV_SEVERITY_INFO, "GCS Failsafe Cleared")
+            return
+        if self.gcs_failsafe:
+            return
+        self.gcs_failsafe = True
+        self.counters.gcs_failsafes += 1
+        self.text(MAV_SEVERITY_CRITICAL, "GCS Failsafe")
+        if action == FS_GCS_DISARM:
+            self.set_armed(False)
+        elif action == FS_GCS_HOLD and self.armed:
+            self.mode = MODES["ALT_HOLD"]
+        elif action == FS_GCS_SURFACE and self.armed:
+            self.mode = MODES["SURFACE"]
+
+    def servo_outputs(self) -> list[int]:
+        """SERVO1..16 (us, 0 = no pulse)."""
+        from firmware_sim.rc import servo_outputs
+
+        return servo_outputs(self.servo_functions, self.rc)
+
+    # --- arming and modes ---------------------------------------------------------------
+    def set_armed(self, armed: bool) -> None:
+        """Arm or disarm (no pre-arm checks are modelled)."""
+        if armed != self.armed:
+            self.armed = armed
+            self.text(MAV_SEVERITY_INFO, "Arming motors" if armed else "Disarming motors")
+
+    def set_mode(self, custom_mode: int) -> int:
+        """Switch flight mode; returns a MAV_RESULT."""
+        if custom_mode not in MODE_NAMES:
+            return MAV_RESULT_FAILED
+        if custom_mode in POSITION_MODES and not self.has_position:
+            self.text(MAV_SEVERITY_WARNING, f"{MODE_NAMES[custom_mode]} requires position")
+            return MAV_RESULT_FAILED
+        self.mode = custom_mode
+        return MAV_RESULT_ACCEPTED
+
+    def _set_mode_message(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                          schedule: object) -> None:
+        if msg.target_system not in (0, self.system_id):
+            return
+        result = self.set_mode(int(msg.custom_mode))
+        reply(mavlink.MAVLink_command_ack_message(11, result, 0, 0, msg.get_srcSystem(),
+                                                  msg.get_srcComponent()))
+
+    # --- parameters ---------------------------------------------------------------------
+    def param_value(self, name: str) -> mavlink.MAVLink_param_value_message:
+        """PARAM_VALUE of ``name``."""
+        p = self.params
+        return mavlink.MAVLink_param_value_message(name.encode(), p.get(name), p.ptype(name),
+                                                   len(p), p.index(name))
+
+    def _param_request_list(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                            schedule: object) -> None:
+        if not self._for_me(msg):
+            return
+        for name in self.params.names:
+            reply(self.param_value(name))
+
+    def _param_request_read(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                            schedule: object) -> None:
+        if not self._for_me(msg):
+            return
+        name = self.params.name_at(msg.param_index) if msg.param_index >= 0 else msg.param_id
+        if name is not None and name in self.params:
+            reply(self.param_value(name))
+
+    def _param_set(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                   schedule: object) -> None:
+        if not self._for_me(msg):
+            return
+        name = msg.param_id
+        if not self.params.set(name, float(msg.param_value)):
+            return  # unknown or non-finite: ArduPilot does not answer
+        if name.startswith("SERVO") and name.endswith("_FUNCTION"):
+            self.servo_functions = [self.params.get_int(f"SERVO{n}_FUNCTION")
+                                    for n in range(1, 17)]
+        self.broadcast(self.param_value(name))
+
+    # --- commands -----------------------------------------------------------------------
+    def _command(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                 schedule: StreamSchedule | None) -> None:
+        if not self._for_me(msg):
+            return
+        self.counters.commands += 1
+        cmd = int(msg.command)
+        p1, p2 = float(msg.param1), float(msg.param2)
+        followup: mavlink.MAVLink_message | None = None
+        requested: int | None = None
+        if cmd == MAV_CMD_COMPONENT_ARM_DISARM:
+            if p1 in (0.0, 1.0):
+                self.set_armed(p1 == 1.0)
+                result = MAV_RESULT_ACCEPTED
+            else:
+                result = MAV_RESULT_FAILED
+        elif cmd == MAV_CMD_DO_SET_MODE:
+            result = self.set_mode(round(p2))
+        elif cmd == MAV_CMD_SET_MESSAGE_INTERVAL:
+            result = self._set_interval(schedule, round(p1), p2, now)
+        elif cmd == MAV_CMD_GET_MESSAGE_INTERVAL:
+            msg_id = round(p1)
+            interval = schedule.interval(msg_id) if schedule else None
+            known = schedule is not None and msg_id in schedule.available
+            us = round(interval * 1e6) if interval else (-1 if known else 0)
+            followup = mavlink.MAVLink_message_interval_message(msg_id, us)
+            result = MAV_RESULT_ACCEPTED
+        elif cmd in (MAV_CMD_REQUEST_MESSAGE, MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
+            requested = round(p1) if cmd == MAV_CMD_REQUEST_MESSAGE else AUTOPILOT_VERSION
+            result = MAV_RESULT_ACCEPTED
+        else:
+            result = MAV_RESULT_UNSUPPORTED
+        if requested is not None:
+            ok = self.request_message(requested, lambda m: None)  # probe only
+            result = MAV_RESULT_ACCEPTED if ok else MAV_RESULT_FAILED
+        reply(mavlink.MAVLink_command_ack_message(cmd, result, 0, 0, msg.get_srcSystem(),
+                                                  msg.get_srcComponent()))
+        if followup is not None:
+            reply(followup)
+        if requested is not None and result == MAV_RESULT_ACCEPTED:
+            self.request_message(requested, reply)
+
+    def _set_interval(self, schedule: StreamSchedule | None, msg_id: int, interval_us: float,
+                      now: float) -> int:
+        if schedule is None or msg_id not in schedule.available:
+            return MAV_RESULT_FAILED
+        if interval_us == 0.0:
+            schedule.reset(msg_id, now)
+        elif interval_us < 0.0:
+            schedule.set_interval(msg_id, None, now)
+        else:
+            schedule.set_interval(msg_id, interval_us * 1e-6, now)
+        return MAV_RESULT_ACCEPTED
+
+    def _request_data_stream(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                             schedule: StreamSchedule | None) -> None:
+        if schedule is None or not self._for_me(msg):
+            return
+        rate = float(msg.req_message_rate)
+        for msg_id in group_members(int(msg.req_stream_id)):
+            if msg_id in schedule.available:
+                interval = 1.0 / rate if msg.start_stop and rate > 0 else None
+                schedule.set_interval(msg_id, interval, now)
+
+    # --- time and missions --------------------------------------------------------------
+    def _timesync(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                  schedule: object) -> None:
+        if msg.tc1 == 0:
+            reply(mavlink.MAVLink_timesync_message(round(now * 1e9), msg.ts1))
+
+    def _mission_request_list(self, msg: mavlink.MAVLink_message, now: float, reply: Send,
+                              schedule: object) -> None:
+        if self._for_me(msg):
+            reply(mavlink.MAVLink_mission_count_message(
+                msg.get_srcSystem(), msg.get_srcComponent(), 0, getattr(msg, "mission_type", 0)))

@@ -1,0 +1,24 @@
+"""firmware_sim's run options (kept free of heavy imports for the CLI)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+DEFAULT_ENDPOINT = "tcpin:127.0.0.1:5760"
+
+
+@dataclass
+class SimOptions:
+    """Command-line options of firmware_sim."""
+
+    endpoints: list[str] = field(default_factory=lambda: [DEFAULT_ENDPOINT])
+    vehicle: str = "paper-rov"
+    seed: int = 0
+    world: str | None = None
+    speedup: float = 1.0
+    lockstep: bool = False
+    lockstep_timeout: float = 1.0
+    signing_key: bytes | None = None
+    duration: float | None = None
+    sysid: int = 1
+    quiet: bool = False

@@ -1,0 +1,130 @@
+"""ArduSub's parameters for what firmware_sim models, and the store behind the MAVLink
+parameter protocol (PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET -> PARAM_VALUE).
+
+Values are kept as floats (MAVLink carries every parameter in a float field) with an
+ArduPilot type; integer parameters are rounded and clipped to their type on set, like
+ArduPilot's AP_Param. Names up to 16 characters.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+# MAV_PARAM_TYPE values (common.xml)
+PARAM_INT8 = 2
+PARAM_INT16 = 4
+PARAM_INT32 = 6
+PARAM_REAL32 = 9
+
+_INT_LIMITS = {
+    PARAM_INT8: (-128, 127),
+    PARAM_INT16: (-32768, 32767),
+    PARAM_INT32: (-(2**31), 2**31 - 1),
+}
+
+#: Functions 59 ... 66 are RCIN9 ... RCIN16 (RC passthrough).
+SERVO_FUNCTION_RCIN1 = 51
+#: ArduSub's default SERVO1..8_FUNCTION: Motor1 ... Motor8 (33 ... 40).
+SERVO_FUNCTION_MOTOR1 = 33
+
+#: Alias pairs: both names are listed and read/write the same value.
+ALIASES: dict[str, str] = {"SYSID_MYGCS": "MAV_GCS_SYSID", "MAV_GCS_SYSID": "SYSID_MYGCS"}
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: ArduSub name, default, MAV_PARAM_TYPE and a short description."""
+
+    name: str
+    default: float
+    ptype: int
+    description: str
+
+
+def default_specs(frame_config: int = 7) -> list[ParamSpec]:
+    """The parameters firmware_sim exposes, in list order (ArduSub names and defaults)."""
+    specs = [
+        ParamSpec("FORMAT_VERSION", 1, PARAM_INT16, "EEPROM format (read as is)"),
+        ParamSpec("SYSID_THISMAV", 1, PARAM_INT16, "this vehicle's system id (restart)"),
+        ParamSpec("SYSID_MYGCS", 255, PARAM_INT16, "GCS system id: overrides accepted from it"),
+        ParamSpec("MAV_GCS_SYSID", 255, PARAM_INT16, "ArduPilot 4.7 name of SYSID_MYGCS"),
+        ParamSpec("FS_GCS_ENABLE", 2, PARAM_INT8,
+                  "GCS failsafe: 0 off, 1 warn, 2 disarm, 3 depth hold, 4 surface"),
+        ParamSpec("FS_GCS_TIMEOUT", 5.0, PARAM_REAL32, "GCS failsafe timeout (s)"),
+        ParamSpec("RC_OVERRIDE_TIME", 3.0, PARAM_REAL32,
+                  "override timeout (s); 0 disables overrides, -1 never times out"),
+        ParamSpec("BARO_SPEC_GRAV", 1.0, PARAM_REAL32, "fluid specific gravity for depth"),
+        ParamSpec("FRAME_CONFIG", frame_config, PARAM_INT8, "frame (7 custom, 2 vectored 6DOF)"),
+        ParamSpec("ARMING_CHECK", 0, PARAM_INT32, "arming checks (none modelled)"),
+        ParamSpec("SURFACE_DEPTH", -10.0, PARAM_REAL32, "depth (cm) counted as surfaced"),
+        ParamSpec("BATT_MONITOR", 4, PARAM_INT8, "battery monitor (4 analog V and I)"),
+        ParamSpec("BATT_CAPACITY", 18000, PARAM_INT32, "battery capacity (mAh)"),
+        ParamSpec("RNGFND1_TYPE", 0, PARAM_INT8, "rangefinder type (read only: from world)"),
+    ]
+    for n in range(1, 17):
+        default = SERVO_FUNCTION_MOTOR1 + n - 1 if n <= 8 else 0
+        specs.append(ParamSpec(f"SERVO{n}_FUNCTION", default, PARAM_INT16,
+                               f"output {n} function (59-66 = RCIN9-16 passthrough)"))
+    return specs
+
+
+def coerce(value: float, ptype: int) -> float:
+    """A value as the parameter type stores it: integers rounded and clipped."""
+    if ptype in _INT_LIMITS:
+        lo, hi = _INT_LIMITS[ptype]
+        return float(min(max(round(value), lo), hi))
+    return float(value)
+
+
+class ParameterStore:
+    """Named parameters in a fixed order; aliases share one value."""
+
+    def __init__(self, specs: list[ParamSpec]) -> None:
+        self._specs = {s.name: s for s in specs}
+        self._names = [s.name for s in specs]
+        self._index = {name: i for i, name in enumerate(self._names)}
+        self._values = {s.name: coerce(float(s.default), s.ptype) for s in specs}
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._specs
+
+    @property
+    def names(self) -> list[str]:
+        """Parameter names in list (index) order."""
+        return list(self._names)
+
+    def index(self, name: str) -> int:
+        """List index of ``name``."""
+        return self._index[name]
+
+    def name_at(self, index: int) -> str | None:
+        """Name at list ``index`` or None when out of range."""
+        return self._names[index] if 0 <= index < len(self._names) else None
+
+    def ptype(self, name: str) -> int:
+        """MAV_PARAM_TYPE of ``name``."""
+        return self._specs[name].ptype
+
+    def get(self, name: str) -> float:
+        """Current value of ``name`` (KeyError if unknown)."""
+        return self._values[name]
+
+    def get_int(self, name: str) -> int:
+        """Current value of an integer parameter."""
+        return round(self._values[name])
+
+    def set(self, name: str, value: float) -> bool:
+        """Set ``name`` (and its alias); False when unknown or not finite (ignored, like
+        ArduPilot, which does not answer such a PARAM_SET)."""
+        if name not in self._specs or not math.isfinite(value):
+            return False
+        stored = coerce(value, self._specs[name].ptype)
+        self._values[name] = stored
+        alias = ALIASES.get(name)
+        if alias in self._values:
+            self._values[alias] = coerce(stored, self._specs[alias].ptype)
+        return True

@@ -1,0 +1,118 @@
+"""Telemetry stream scheduling in simulated time: one interval per message id per link,
+set by MAV_CMD_SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM, with ArduSub's default rates.
+
+Messages are emitted on control ticks; an interval shorter than the tick is served once
+per tick (the loop rate caps stream rates, as ArduPilot's scheduler does). Due times
+accumulate so that an interval that is not a multiple of the tick keeps its mean rate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+# Message ids (common.xml)
+HEARTBEAT = 0
+SYS_STATUS = 1
+SYSTEM_TIME = 2
+RAW_IMU = 27
+SCALED_PRESSURE = 29
+ATTITUDE = 30
+LOCAL_POSITION_NED = 32
+GLOBAL_POSITION_INT = 33
+SERVO_OUTPUT_RAW = 36
+RC_CHANNELS = 65
+VFR_HUD = 74
+SCALED_IMU2 = 116
+DISTANCE_SENSOR = 132
+SCALED_PRESSURE2 = 137
+BATTERY_STATUS = 147
+AUTOPILOT_VERSION = 148
+
+#: ArduSub's default rates (Hz) for the messages firmware_sim streams.
+DEFAULT_RATES_HZ: dict[int, float] = {
+    HEARTBEAT: 1.0,
+    SYS_STATUS: 2.0,
+    SYSTEM_TIME: 1.0,
+    RAW_IMU: 2.0,
+    SCALED_IMU2: 2.0,
+    SCALED_PRESSURE: 2.0,
+    SCALED_PRESSURE2: 2.0,
+    ATTITUDE: 10.0,
+    VFR_HUD: 10.0,
+    GLOBAL_POSITION_INT: 3.0,
+    LOCAL_POSITION_NED: 3.0,
+    SERVO_OUTPUT_RAW: 2.0,
+    RC_CHANNELS: 2.0,
+    BATTERY_STATUS: 3.0,
+    DISTANCE_SENSOR: 3.0,
+}
+
+#: REQUEST_DATA_STREAM groups (MAV_DATA_STREAM ids) as ArduPilot arranges them.
+DATA_STREAM_GROUPS: dict[int, tuple[int, ...]] = {
+    1: (RAW_IMU, SCALED_IMU2, SCALED_PRESSURE, SCALED_PRESSURE2),  # RAW_SENSORS
+    2: (SYS_STATUS,),  # EXTENDED_STATUS
+    3: (SERVO_OUTPUT_RAW, RC_CHANNELS),  # RC_CHANNELS
+    6: (GLOBAL_POSITION_INT, LOCAL_POSITION_NED),  # POSITION
+    10: (ATTITUDE,),  # EXTRA1
+    11: (VFR_HUD,),  # EXTRA2
+    12: (SYSTEM_TIME, BATTERY_STATUS, DISTANCE_SENSOR),  # EXTRA3
+}
+DATA_STREAM_ALL = 0
+
+
+def group_members(stream_id: int) -> tuple[int, ...]:
+    """Message ids of a MAV_DATA_STREAM (0 = all groups); empty when unknown."""
+    if stream_id == DATA_STREAM_ALL:
+        return tuple(m for members in DATA_STREAM_GROUPS.values() for m in members)
+    return DATA_STREAM_GROUPS.get(stream_id, ())
+
+
+@dataclass
+class StreamSchedule:
+    """Per-link intervals (s; None = off) and next due times (sim s)."""
+
+    available: frozenset[int]
+    intervals: dict[int, float | None] = field(default_factory=dict)
+    due: dict[int, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for msg_id in self.available:
+            self.reset(msg_id, 0.0)
+
+    def default_interval(self, msg_id: int) -> float | None:
+        """ArduSub's default interval (s) of ``msg_id``; None when not streamed."""
+        rate = DEFAULT_RATES_HZ.get(msg_id)
+        return 1.0 / rate if rate else None
+
+    def reset(self, msg_id: int, now: float) -> None:
+        """Back to the default interval."""
+        self.set_interval(msg_id, self.default_interval(msg_id), now)
+
+    def set_interval(self, msg_id: int, interval: float | None, now: float) -> bool:
+        """Set ``msg_id``'s interval (s; None = off). False when the message cannot be
+        streamed."""
+        if msg_id not in self.available:
+            return False
+        self.intervals[msg_id] = interval if interval and interval > 0.0 else None
+        self.due[msg_id] = now
+        return True
+
+    def interval(self, msg_id: int) -> float | None:
+        """Current interval (s) of ``msg_id`` or None when off."""
+        return self.intervals.get(msg_id)
+
+    def due_messages(self, now: float, tick: float) -> list[int]:
+        """Message ids due at sim time ``now``; advances their due times. ``tick`` is the
+        loop period: a message that fell more than a tick behind is re-phased."""
+        out = []
+        for msg_id, interval in self.intervals.items():
+            if interval is None:
+                continue
+            due = self.due[msg_id]
+            if due <= now + 1e-9:
+                out.append(msg_id)
+                due += interval
+                if due < now - tick:
+                    due = now + interval
+                self.due[msg_id] = due
+        return out

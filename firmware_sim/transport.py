@@ -1,0 +1,404 @@
+"""MAVLink transports on one non-blocking selectors loop, endpoints in pymavlink's spelling:
+
+- ``tcpin:HOST:PORT`` a TCP server accepting several clients (port 0: pick a free one);
+- ``udpin:HOST:PORT`` (alias ``udp:``) bind and answer the last sender;
+- ``udpout:HOST:PORT`` send to a fixed address (and read its replies);
+- ``pty`` a pseudo-terminal pair: firmware_sim holds the master, prints the slave path;
+- ``DEVICE[,BAUD]`` or ``serial:DEVICE[:BAUD]`` a serial port through pyserial.
+
+Every connection is a ``Link`` with its own pymavlink ``MAVLink`` object (dialect
+ardupilotmega, MAVLink 2, robust parsing, optional signing): sequence numbers, parser
+state and counters are per link. Bad frames never raise; they are counted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import selectors
+import socket
+import time
+import tty
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+MAX_OUT_BUFFER = 1 << 20  # bytes queued per link before frames are dropped
+SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink signing timestamps count 10 us from it
+
+
+@dataclass
+class LinkStats:
+    """Per-link counters (frames, bytes)."""
+
+    received: int = 0
+    bad_frames: int = 0
+    signing_rejects: int = 0
+    unknown: int = 0
+    sent: int = 0
+    dropped_out: int = 0
+
+
+class MavFactory:
+    """Makes the per-link ``MAVLink`` objects: system/component id and signing key."""
+
+    def __init__(self, system_id: int, component_id: int, signing_key: bytes | None) -> None:
+        self.system_id = system_id
+        self.component_id = component_id
+        self.signing_key = signing_key
+        self._links = 0
+
+    def make(self) -> mavlink.MAVLink:
+        """A fresh MAVLink 2 encoder/decoder."""
+        mav = mavlink.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
+        mav.robust_parsing = True
+        if self.signing_key is not None:
+            mav.signing.secret_key = self.signing_key
+            mav.signing.sign_outgoing = True
+            mav.signing.link_id = self._links % 256
+            mav.signing.timestamp = int((time.time() - SIGNING_EPOCH) * 100_000)
+            mav.signing.allow_unsigned_callback = None
+        self._links += 1
+        return mav
+
+
+class Link:
+    """One MAVLink peer. Subclasses provide ``fileno``, ``_read`` and ``_write_now``."""
+
+    def __init__(self, name: str, mav: mavlink.MAVLink) -> None:
+        self.name = name
+        self.mav = mav
+        self.stats = LinkStats()
+        self.closed = False
+        self.state: Any = None  # owned by the application (stream schedule etc.)
+        self.registered_fd = -1
+        self._out = bytearray()
+
+    def fileno(self) -> int:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def feed(self, data: bytes) -> list[mavlink.MAVLink_message]:
+        """Parse received bytes; returns the good messages and counts the bad ones."""
+        msgs = self.mav.parse_buffer(data) or []
+        good = []
+        for msg in msgs:
+            if isinstance(msg, mavlink.MAVLink_bad_data):
+                if "signature" in str(msg.reason):
+                    self.stats.signing_rejects += 1
+                else:
+                    self.stats.bad_frames += 1
+            elif isinstance(msg, mavlink.MAVLink_unknown):
+                self.stats.unknown += 1
+            else:
+                self.stats.received += 1
+                good.append(msg)
+        return good
+
+    def send(self, msg: mavlink.MAVLink_message) -> None:
+        """Encode ``msg`` with this link's sequence number (and signature) and queue it."""
+        if self.closed:
+            return
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        self.stats.sent += 1
+        self.write(buf)
+
+    def write(self, data: bytes) -> None:
+        """Queue bytes (sent by ``flush``, so one tick's frames leave in one syscall);
+        beyond MAX_OUT_BUFFER the frame is dropped and counted."""
+        if len(self._out) + len(data) > MAX_OUT_BUFFER:
+            self.stats.dropped_out += 1
+            return
+        self._out += data
+
+    @property
+    def wants_write(self) -> bool:
+        """True while bytes are queued."""
+        return bool(self._out)
+
+    def flush(self) -> None:
+        """Try to send queued bytes."""
+        if self._out:
+            sent = self._write_now(self._out)
+            if sent >= len(self._out):
+                self._out.clear()
+            else:
+                del self._out[:sent]
+
+    def read_ready(self) -> list[mavlink.MAVLink_message]:
+        """Read what is available and parse it (closes the link on EOF)."""
+        data = self._read()
+        if data is None:
+            return []
+        if not data:
+            self.close()
+            return []
+        return self.feed(data)
+
+    def _read(self) -> bytes | None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _write_now(self, data: bytes) -> int:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Stop using the link."""
+        self.closed = True
+
+
+class SocketLink(Link):
+    """A connected TCP client."""
+
+    def __init__(self, name: str, mav: mavlink.MAVLink, sock: socket.socket) -> None:
+        super().__init__(name, mav)
+        self.sock = sock
+        sock.setblocking(False)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def _read(self) -> bytes | None:
+        try:
+            return self.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return None
+        except OSError:
+            return b""
+
+    def _write_now(self, data: bytes) -> int:
+        try:
+            return self.sock.send(data)
+        except (BlockingIOError, InterruptedError):
+            return 0
+        except OSError:
+            self.close()
+            return len(data)
+
+    def close(self) -> None:
+        if not self.closed:
+            super().close()
+            with contextlib.suppress(OSError):
+                self.sock.close()
+
+
+class UdpLink(Link):
+    """A UDP socket: ``udpin`` answers the last sender, ``udpout`` a fixed peer."""
+
+    def __init__(self, name: str, mav: mavlink.MAVLink, sock: socket.socket,
+                 peer: tuple[str, int] | None) -> None:
+        super().__init__(name, mav)
+        self.sock = sock
+        self.peer = peer
+        self._fixed = peer is not None
+        sock.setblocking(False)
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def _read(self) -> bytes | None:
+        try:
+            data, addr = self.sock.recvfrom(65536)
+        except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+            return None
+        except OSError:
+            return None
+        if not self._fixed:
+            self.peer = addr
+        return data or None
+
+    def _write_now(self, data: bytes) -> int:
+        if self.peer is None:
+            return len(data)  # nobody to talk to yet
+        try:
+            self.sock.sendto(data, self.peer)
+        except (BlockingIOError, InterruptedError):
+            return 0
+        except OSError:
+            pass  # e.g. ICMP port unreachable on udpout: keep trying
+        return len(data)
+
+
+class FdLink(Link):
+    """A byte stream on a file descriptor (pty master or serial port)."""
+
+    def __init__(self, name: str, mav: mavlink.MAVLink, fd: int, keep: Any = None) -> None:
+        super().__init__(name, mav)
+        self.fd = fd
+        self._keep = keep  # objects that must stay open (pty slave, pyserial port)
+        os.set_blocking(fd, False)
+
+    def fileno(self) -> int:
+        return self.fd
+
+    def _read(self) -> bytes | None:
+        try:
+            return os.read(self.fd, 65536) or None
+        except (BlockingIOError, InterruptedError):
+            return None
+        except OSError:
+            return None  # EIO when no process has the slave open: keep waiting
+
+    def _write_now(self, data: bytes) -> int:
+        try:
+            return os.write(self.fd, data)
+        except (BlockingIOError, InterruptedError):
+            return 0
+        except OSError:
+            return len(data)
+
+
+class Hub:
+    """All links on one selector. ``poll`` returns (link, message) pairs."""
+
+    def __init__(self, factory: MavFactory, on_new_link: Callable[[Link], None]) -> None:
+        self.factory = factory
+        self.on_new_link = on_new_link
+        self.selector = selectors.DefaultSelector()
+        self.links: list[Link] = []
+        self.listeners: list[socket.socket] = []
+        self.descriptions: list[str] = []
+        self._closers: list[Callable[[], None]] = []
+        self._dirty = False  # some link has queued output or closed: re-check interest
+
+    # --- opening ------------------------------------------------------------------------
+    def open(self, endpoint: str) -> str:
+        """Open one endpoint; returns a description (with the real port or pty path)."""
+        kind, _, rest = endpoint.partition(":")
+        if endpoint == "pty":
+            desc = self._open_pty()
+        elif kind == "tcpin":
+            desc = self._open_tcp_server(*_host_port(endpoint, rest))
+        elif kind in ("udpin", "udp"):
+            host, port = _host_port(endpoint, rest)
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            sock.bind((host, port))
+            desc = f"udpin:{host}:{sock.getsockname()[1]}"
+            self._add(UdpLink(desc, self.factory.make(), sock, None))
+        elif kind == "udpout":
+            host, port = _host_port(endpoint, rest)
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            desc = f"udpout:{host}:{port}"
+            self._add(UdpLink(desc, self.factory.make(), sock, (host, port)))
+        elif kind == "serial" or endpoint.startswith("/dev/"):
+            desc = self._open_serial(rest if kind == "serial" else endpoint)
+        else:
+            raise ValueError(f"endpoint {endpoint!r}: unknown kind (tcpin:, udpin:, udpout:, "
+                             "pty, serial:DEVICE[:BAUD] or DEVICE[,BAUD])")
+        self.descriptions.append(desc)
+        return desc
+
+    def _open_tcp_server(self, host: str, port: int) -> str:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, port))
+        sock.listen(8)
+        sock.setblocking(False)
+        self.listeners.append(sock)
+        self.selector.register(sock, selectors.EVENT_READ, None)
+        return f"tcpin:{host}:{sock.getsockname()[1]}"
+
+    def _open_pty(self) -> str:
+        master, slave = os.openpty()
+        tty.setraw(slave)
+        path = os.ttyname(slave)
+        self._add(FdLink(f"pty:{path}", self.factory.make(), master, keep=slave))
+        self._closers.append(lambda: (os.close(master), os.close(slave)))
+        return f"pty:{path}"
+
+    def _open_serial(self, spec: str) -> str:
+        import serial  # pyserial
+
+        device, baud = spec, 115200
+        for sep in (",", ":"):
+            if sep in spec:
+                device, _, b = spec.rpartition(sep)
+                baud = int(b)
+                break
+        port = serial.Serial(device, baud, timeout=0)
+        self._add(FdLink(f"serial:{device}:{baud}", self.factory.make(), port.fileno(),
+                         keep=port))
+        self._closers.append(port.close)
+        return f"serial:{device}:{baud}"
+
+    def _add(self, link: Link) -> None:
+        self.links.append(link)
+        link.registered_fd = link.fileno()
+        self.selector.register(link.registered_fd, selectors.EVENT_READ, link)
+        self.on_new_link(link)
+
+    # --- running ------------------------------------------------------------------------
+    def poll(self, timeout: float) -> list[tuple[Link, mavlink.MAVLink_message]]:
+        """Wait up to ``timeout`` s for input; accept clients, read, flush queued output."""
+        out: list[tuple[Link, mavlink.MAVLink_message]] = []
+        for key, events in self.selector.select(max(timeout, 0.0)):
+            link = key.data
+            if link is None:
+                self._accept(key.fileobj)  # type: ignore[arg-type]
+                continue
+            if events & selectors.EVENT_WRITE:
+                link.flush()
+            if events & selectors.EVENT_READ:
+                out.extend((link, msg) for msg in link.read_ready())
+                self._dirty = self._dirty or link.closed
+        if self._dirty:
+            self._update_interest()
+        return out
+
+    def _accept(self, listener: socket.socket) -> None:
+        try:
+            sock, addr = listener.accept()
+        except (BlockingIOError, InterruptedError):
+            return
+        name = f"tcp:{addr[0]}:{addr[1]}"
+        self._add(SocketLink(name, self.factory.make(), sock))
+
+    def _update_interest(self) -> None:
+        self._dirty = False
+        for link in list(self.links):
+            if link.closed:
+                with contextlib.suppress(KeyError, ValueError):
+                    self.selector.unregister(link.registered_fd)
+                self.links.remove(link)
+                continue
+            events = selectors.EVENT_READ | (selectors.EVENT_WRITE if link.wants_write else 0)
+            self._dirty = self._dirty or link.wants_write
+            with contextlib.suppress(KeyError, ValueError, OSError):
+                if self.selector.get_key(link.registered_fd).events != events:
+                    self.selector.modify(link.registered_fd, events, link)
+
+    def broadcast(self, msg: mavlink.MAVLink_message) -> None:
+        """Send ``msg`` on every link."""
+        for link in self.links:
+            link.send(msg)
+
+    def flush(self) -> None:
+        """Push queued bytes where the socket takes them."""
+        dirty = False
+        for link in self.links:
+            link.flush()
+            dirty = dirty or link.wants_write or link.closed
+        if dirty or self._dirty:
+            self._update_interest()
+
+    def close(self) -> None:
+        """Close every link, listener and descriptor."""
+        for link in self.links:
+            link.close()
+        for sock in self.listeners:
+            with contextlib.suppress(OSError):
+                sock.close()
+        for closer in self._closers:
+            with contextlib.suppress(OSError):
+                closer()
+        self.selector.close()
+
+
+def _host_port(endpoint: str, rest: str) -> tuple[str, int]:
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 <= int(port) < 65536:
+        raise ValueError(f"endpoint {endpoint!r}: expected KIND:HOST:PORT")
+    return host, int(port)

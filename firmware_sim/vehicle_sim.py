@@ -1,0 +1,249 @@
+"""The simulated vehicle behind the autopilot: the shared plant (rovpilot.vehicle.plant) in
+a tank, T200 thrusters driven by the servo outputs, a battery whose sagging voltage feeds
+back into the plant, and the sensor models of rovpilot.sensors.
+
+Advances in control ticks (1 / loop_hz, default 20 ms) of several RK4 physics steps each
+(physics_hz, default 200 Hz). Sensors are read lazily, at most once per tick and only
+when some telemetry needs them; their random walks advance by the elapsed sim time, so
+the statistics do not depend on the stream rates. No clocks, no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from firmware_sim.world import WorldConfig
+from rovpilot.sensors import (
+    AttitudeEstimate,
+    AttitudeSensor,
+    Battery,
+    Dvl,
+    DvlSample,
+    Imu,
+    ImuSample,
+    PressureSample,
+    PressureSensor,
+    Rangefinder,
+    specific_force_body,
+)
+from rovpilot.vehicle.params import VehicleParams
+
+FloatArray = NDArray[np.float64]
+
+#: Pulses shorter than this are "no pulse": the ESC stops the thruster.
+MIN_VALID_PULSE_US = 800
+
+
+@dataclass(frozen=True)
+class Collision:
+    """A contact with a tank face: which face, and the sim time (s)."""
+
+    face: str
+    t: float
+
+
+_FACES = ("wall x=0", "wall x=length", "wall y=0", "wall y=width", "surface", "floor")
+
+
+def thrust_from_pulses(pulses: FloatArray, voltage: float) -> FloatArray:
+    """Thrust (N) of each T200 for ESC pulse widths (us); 0 (no pulse) gives 0 N."""
+    from rovpilot.vehicle import t200
+
+    valid = pulses >= MIN_VALID_PULSE_US
+    thrust = np.asarray(t200.thrust_from_pwm(np.where(valid, pulses, 1500.0), voltage))
+    return np.where(valid, thrust, 0.0)
+
+
+class _LazySensor:
+    """Accumulates elapsed time for a sensor read at most once per tick."""
+
+    __slots__ = ("elapsed", "stamp", "value")
+
+    def __init__(self) -> None:
+        self.elapsed = 0.0
+        self.stamp = -1
+        self.value: object = None
+
+
+class VehicleSim:
+    """Plant + thrusters + battery + sensors in a tank. Deterministic for a seed."""
+
+    def __init__(self, params: VehicleParams, world: WorldConfig, seed: int = 0) -> None:
+        from rovpilot.vehicle.plant import Plant
+
+        self.params = params
+        self.world = world
+        self.tick_s = 1.0 / world.loop_hz
+        self.plant = Plant(params, 1.0 / world.physics_hz, actuation="thrusters",
+                           disturbance=world.disturbance, perturbation=world.perturbation,
+                           seed=seed)
+        self.plant.reset(eta0=np.asarray(world.start_eta(), dtype=float))
+        self._warm_up(params)
+        seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(6)]
+        density = world.fluid_density or params.fluid_density
+        self.imu1 = Imu(world.imu, seeds[0])
+        self.imu2 = Imu(world.imu, seeds[1])
+        self.attitude_sensor = AttitudeSensor(world.attitude, seeds[2])
+        self.pressure_sensor = PressureSensor(density, params.gravity, world.depth, seeds[3])
+        self.dvl = Dvl(world.start_eta()[:3], world.dvl, seeds[4]) if world.dvl else None
+        self.rangefinder = (Rangefinder(world.tank, world.rangefinder, seeds[5])
+                            if world.rangefinder else None)
+        self.battery = Battery(world.battery, params.thrusters.voltage)
+        self.n_thrusters = params.thrusters.count
+        L, W, H = (float(v) for v in params.size)
+        self._radius = np.array([0.5 * max(L, W)] * 4 + [0.0, 0.5 * H])
+        size = world.tank.size
+        self._inner_lo = [self._radius[0], self._radius[2], self._radius[4]]
+        self._inner_hi = [size[0] - self._radius[1], size[1] - self._radius[3],
+                          size[2] - self._radius[5]]
+        self._any_contact = False
+        self.ticks = 0
+        self.pulses = np.zeros(self.n_thrusters)
+        self._thrust_cmd = np.zeros(self.n_thrusters)
+        self._thrust_key: tuple[tuple[int, ...], float] | None = None
+        self._plant_voltage = self.plant.voltage
+        self._contact = [False] * 6
+        self._lazy = {name: _LazySensor() for name in ("imu1", "imu2", "attitude", "pressure",
+                                                       "range")}
+
+    def _warm_up(self, params: VehicleParams) -> None:
+        """Run the compiled kernel once on a throwaway plant, so that compiling (or
+        loading it from numba's cache) happens before the first tick."""
+        from rovpilot.vehicle.plant import Plant
+
+        Plant(params, self.plant.dt).step(np.zeros(params.thrusters.count))
+
+    # --- time -------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Simulated time (s) since start."""
+        return self.ticks * self.tick_s
+
+    @property
+    def eta(self) -> FloatArray:
+        """True NED pose (m, rad)."""
+        return self.plant.eta
+
+    @property
+    def nu(self) -> FloatArray:
+        """True body velocity (m/s, rad/s)."""
+        return self.plant.nu
+
+    def tick(self, pulses: list[int]) -> list[Collision]:
+        """Advance one control tick with the first n servo outputs (us) driving the
+        thrusters; returns the collisions that started during it."""
+        voltage = self.battery.voltage
+        if abs(voltage - self._plant_voltage) > 0.02:
+            self.plant.voltage = voltage
+            self._plant_voltage = voltage
+        key = (tuple(pulses[: self.n_thrusters]), self._plant_voltage)
+        if key != self._thrust_key:
+            self.pulses = np.asarray(key[0], dtype=float)
+            self._thrust_cmd = thrust_from_pulses(self.pulses, self._plant_voltage)
+            self._thrust_key = key
+        self.plant.advance(self._thrust_cmd, self.tick_s)
+        self.ticks += 1
+        self.battery.step(self.plant.current, self.tick_s)
+        events = self._enforce_walls()
+        for lazy in self._lazy.values():
+            lazy.elapsed += self.tick_s
+        if self.dvl is not None:
+            self.dvl.step(self.tick_s, self.plant.eta, self.plant.nu)
+        return events
+
+    def _enforce_walls(self) -> list[Collision]:
+        """Keep the vehicle inside the tank; stop it at walls and floor (an event when
+        contact starts), hold it at the surface (no event)."""
+        eta, nu = self.plant.eta, self.plant.nu
+        pos = eta[:3].tolist()
+        lo, hi = self._inner_lo, self._inner_hi
+        events: list[Collision] = []
+        touching = [pos[a] < lo[a] or pos[a] > hi[a] for a in range(3)]
+        if not (touching[0] or touching[1] or touching[2]):
+            if self._any_contact:
+                self._contact = [False] * 6
+                self._any_contact = False
+            return events
+        contact = [False] * 6
+        stop = False
+        for axis in range(3):
+            if not touching[axis]:
+                continue
+            high = pos[axis] > hi[axis]
+            face = 2 * axis + int(high)
+            contact[face] = True
+            eta[axis] = hi[axis] if high else lo[axis]
+            if face == 4:
+                continue
+            stop = True
+            if not self._contact[face]:
+                events.append(Collision(_FACES[face], self.t))
+        if stop:  # walls and floor: the vehicle stops
+            nu[:3] = 0.0
+        elif contact[4]:  # the surface: it floats there; only the rising part goes
+            phi, theta = eta[3:5].tolist()
+            ct = math.cos(theta)
+            down = (-math.sin(theta), ct * math.sin(phi), ct * math.cos(phi))  # R^T e_z
+            w_ned = down[0] * nu[0] + down[1] * nu[1] + down[2] * nu[2]
+            if w_ned < 0.0:
+                for i in range(3):
+                    nu[i] -= w_ned * down[i]
+        self._contact = contact
+        self._any_contact = True
+        return events
+
+    # --- sensors (lazy, once per tick) ------------------------------------------------
+    def _read(self, name: str, read: object) -> object:
+        lazy = self._lazy[name]
+        if lazy.stamp != self.ticks:
+            lazy.value = read(lazy.elapsed)  # type: ignore[operator]
+            lazy.elapsed = 0.0
+            lazy.stamp = self.ticks
+        return lazy.value
+
+    def _imu(self, imu: Imu, elapsed: float) -> ImuSample:
+        imu.step(elapsed)
+        f = specific_force_body(self.plant.eta, self.plant.nu, self.plant.nu_dot,
+                                self.params.gravity)
+        return imu.measure(f, self.plant.nu[3:6])
+
+    def imu_sample(self, which: int = 1) -> ImuSample:
+        """Reading of IMU 1 (RAW_IMU) or 2 (SCALED_IMU2)."""
+        imu = self.imu1 if which == 1 else self.imu2
+        return self._read(f"imu{which}", lambda dt: self._imu(imu, dt))  # type: ignore[return-value]
+
+    def attitude(self) -> AttitudeEstimate:
+        """The autopilot's attitude estimate."""
+        def read(dt: float) -> AttitudeEstimate:
+            self.attitude_sensor.step(dt)
+            return self.attitude_sensor.measure(self.plant.eta, self.plant.nu)
+        return self._read("attitude", read)  # type: ignore[return-value]
+
+    def pressure(self) -> PressureSample:
+        """External pressure sensor reading at the vehicle's depth."""
+        return self._read("pressure",  # type: ignore[return-value]
+                          lambda dt: self.pressure_sensor.measure(float(self.plant.eta[2])))
+
+    def dvl_sample(self) -> DvlSample | None:
+        """DVL position/velocity (NED) or None without a DVL."""
+        return self.dvl.sample() if self.dvl is not None else None
+
+    def range_reading(self) -> float | None:
+        """Rangefinder distance (m) or None (no sensor or no echo)."""
+        if self.rangefinder is None:
+            return None
+        rf = self.rangefinder
+        return self._read("range", lambda dt: rf.measure(self.plant.eta))  # type: ignore[return-value]
+
+    @property
+    def surface_pressure(self) -> float:
+        """Pressure at the surface (Pa): ArduSub's ground pressure calibration."""
+        return self.world.depth.surface_pressure
+
+    def heading_deg(self) -> float:
+        """Reported heading (deg, 0 ... 360)."""
+        return math.degrees(self.attitude().yaw) % 360.0

@@ -1,0 +1,68 @@
+"""Render an analysis result (``run.analyze_run``) as a plain-text report."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def _f(v: float | None, fmt: str = "{:.4f}") -> str:
+    if v is None or v != v:
+        return "-"
+    if fmt == "{:.4f}" and v != 0 and abs(v) < 1e-3:
+        return f"{v:.3e}"
+    return fmt.format(v)
+
+
+def format_table(r: dict[str, Any]) -> str:
+    """Readable tables: tracking error, checkpoints, paths, speed, saturation, timing."""
+    out: list[str] = []
+    out.append(f"run: {len(r['files'])} file(s), {r['duration_s'] / 3600:.3f} h, "
+               f"{r['samples']} samples; actual = {r['actual_topic']}")
+    for rec in r["recovered"]:
+        out.append(f"recovered {rec['messages']} messages from {rec['path']} "
+                   f"(no summary; stopped: {rec['stopped']})")
+    out.append("")
+    out.append(f"{'tracking error (ref - actual)':32s} {'x':>10s} {'y':>10s} {'z':>10s}")
+    for key, label in (("mse", "MSE (m^2)"), ("mae", "MAE (m)"), ("max_deviation", "max (m)")):
+        out.append(f"{label:32s} " + " ".join(f"{_f(v):>10s}" for v in r[key]))
+    out.append(f"{'angles MAE (rad) roll/pitch/yaw':32s} "
+               + " ".join(f"{_f(v):>10s}" for v in r["mae_angles"]))
+    out.append(f"max angle error: {_f(r['max_angle_error_deg'], '{:.3f}')} deg")
+    out.append("")
+    out.append(f"{'checkpoint':32s} {'max |x|':>10s} {'max |y|':>10s} {'max |z|':>10s}")
+    for c in r["checkpoints"]:
+        note = "" if c["reached"] else "  (beyond the run)"
+        label = f"{c['hour']:.4g} h ({c['hour'] * 3600:.1f} s)"
+        out.append(f"{label:32s} " + " ".join(f"{_f(v):>10s}" for v in
+                                             c["max_deviation"]) + note)
+    out.append("")
+    ct, at = r["cross_track"], r["along_track"]
+    out.append(f"cross-track RMS {_f(ct['rms'])} m, max {_f(ct['max'])} m; "
+               f"along-track RMS {_f(at['rms'])} m, max {_f(at['max'])} m")
+    if r["speed"]:
+        out.append("")
+        out.append(f"{'segments':>8s} {'kind':>10s} {'v_set':>8s} {'v_mean':>8s} "
+                   f"{'error %':>8s} {'mean|e| %':>10s} {'samples':>9s}")
+        for s in r["speed"]:
+            out.append(f"{s['segments']:>8d} {s['kind']:>10s} {s['v_set']:>8.3f} "
+                       f"{s['v_mean']:>8.3f} {100 * s['speed_error']:>8.2f} "
+                       f"{100 * s['mean_abs_speed_error']:>10.2f} {s['samples']:>9d}")
+    sat = r["saturation"]
+    out.append("")
+    out.append("saturation: " + ("no data" if sat is None else
+                                 f"{100 * sat['fraction']:.2f} % of {sat['samples']} samples, "
+                                 f"~{sat['seconds']:.1f} s "
+                                 f"({sat['source']})"))
+    ev = r["events"]
+    out.append("events: " + (", ".join(f"{k} {v}" for k, v in sorted(ev["counts"].items()))
+                             or "none"))
+    if r["timing"]:
+        out.append("timing (ms):  " + "; ".join(
+            f"{k} mean {1e3 * v['mean']:.3f} p99 {1e3 * v['p99']:.3f} max {1e3 * v['max']:.3f}"
+            for k, v in r["timing"].items()))
+    est = r["estimate_error"]
+    if est:
+        out.append("estimate vs truth MAE: " + " ".join(
+            f"{n} {_f(v)}" for n, v in zip(("x", "y", "z", "roll", "pitch", "yaw"), est["mae"],
+                                           strict=True)))
+    return "\n".join(out)

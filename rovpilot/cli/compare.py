@@ -1,0 +1,134 @@
+"""``rovpilot compare SCENARIO``: run a named scenario (experiments.md S1, S5) for every
+controller, K and held-out seed in parallel worker processes; print the tables beside the
+paper's Table 2 and the bar (or one JSON object with ``--json``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``compare`` sub-command."""
+    p = subparsers.add_parser(
+        "compare", help="compare controllers on a named scenario (paper Table 2, ...)",
+        description="Run a scenario for each controller, disturbance K and held-out seed; "
+                    "scenarios: paper-table2, paper-table2-thrusters, paper-strong, "
+                    "paper-longrun.")
+    p.add_argument("scenario", help="scenario name")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--markdown", action="store_true", help="print markdown tables")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--gains", default=None,
+                   help="gain preset name or TOML file (default: the scenario's, e.g. "
+                        "tuned for paper-table2)")
+    p.add_argument("--controllers", nargs="+", default=None, help="subset of controllers")
+    p.add_argument("--K", dest="K", nargs="+", type=float, default=None,
+                   help="disturbance levels (default: the scenario's)")
+    p.add_argument("--seeds", nargs="+", type=int, default=None,
+                   help="seeds (default: the scenario's held-out seeds)")
+    p.add_argument("--duration", type=float, default=None, help="override duration (s)")
+    p.add_argument("--strict", action="store_true", help="exit 1 when the bar is missed")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _run_job(job: tuple[Any, ...]) -> dict[str, Any]:
+    from rovpilot.sim.scenarios import run_case
+
+    return run_case(*job)
+
+
+def run_jobs(jobs: list[tuple[Any, ...]], workers: int, progress: bool,
+             desc: str) -> list[dict[str, Any]]:
+    """Run ``run_case`` jobs on ``workers`` processes (1: in this process), with tqdm."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), desc=desc, file=sys.stderr, disable=not progress)
+    results: list[dict[str, Any]] = []
+    try:
+        if workers <= 1:
+            for job in jobs:
+                results.append(_run_job(job))
+                bar.update(1)
+        else:
+            import multiprocessing as mp
+
+            with mp.get_context("fork").Pool(workers) as pool:
+                for res in pool.imap_unordered(_run_job, jobs):
+                    results.append(res)
+                    bar.update(1)
+    finally:
+        bar.close()
+    return results
+
+
+def _scenario_gains(name: str) -> str:
+    from rovpilot.control.gains import list_gain_presets
+
+    return name if name in list_gain_presets() else "default"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the comparison; returns 0 (1 with --strict when the bar misses, 2 on bad
+    arguments)."""
+    from rovpilot.control import CONTROLLER_NAMES
+    from rovpilot.sim import report
+    from rovpilot.sim.scenarios import aggregate, get_scenario
+
+    try:
+        scenario = get_scenario(args.scenario)
+    except ValueError as exc:
+        print(f"rovpilot compare: {exc}", file=sys.stderr)
+        return 2
+    controllers = tuple(args.controllers or scenario.controllers)
+    unknown = [c for c in controllers if c not in CONTROLLER_NAMES]
+    if unknown:
+        print(f"rovpilot compare: unknown controllers {unknown}; known: "
+              f"{', '.join(CONTROLLER_NAMES)}", file=sys.stderr)
+        return 2
+    gains = args.gains or _scenario_gains(scenario.default_gains)
+    Ks = tuple(args.K or scenario.K_values)
+    seeds = tuple(args.seeds or scenario.seeds)
+    jobs = [(scenario.name, c, K, s, gains, args.duration)
+            for c in controllers for K in Ks for s in seeds]
+    start = time.perf_counter()
+    cases = run_jobs(jobs, max(1, args.workers), not args.no_progress, scenario.name)
+    wall = time.perf_counter() - start
+    order = {c: i for i, c in enumerate(controllers)}
+    results = sorted(aggregate(cases), key=lambda r: (r["K"], order[r["controller"]]))
+    checks = report.check_bar(results) if scenario.bar else []
+    missed = any(not c.passed for c in checks)
+    gains_used = {c: scenario.gains_override.get(c, str(gains)) for c in controllers}
+    if args.json:
+        out = {"scenario": scenario.name, "description": scenario.description,
+               "duration": args.duration or scenario.duration, "plant_dt": scenario.plant_dt,
+               "control_period": scenario.control_period, "actuation": scenario.actuation,
+               "seeds": list(seeds), "gains": gains_used, "wall_time_s": wall,
+               "results": results, "bar": [c.as_dict() for c in checks],
+               "bar_passed": not missed if checks else None,
+               "cases": sorted(cases, key=lambda c: (c["K"], order[c["controller"]],
+                                                     c["seed"]))}
+        print(json.dumps(out))
+    else:
+        print(f"{scenario.name}: {scenario.description}")
+        print(f"duration {args.duration or scenario.duration:g} s, plant step "
+              f"{scenario.plant_dt:g} s, control period {scenario.control_period:g} s, "
+              f"actuation {scenario.actuation}, seeds {' '.join(map(str, seeds))}, gains "
+              + ", ".join(f"{c}={g}" for c, g in gains_used.items()))
+        print(report.markdown_table(results) if args.markdown else report.text_table(results))
+        if scenario.monitor_every:
+            for c in sorted(cases, key=lambda c: c["seed"]):
+                print(f"{c['controller']} seed {c['seed']}: adaptive-state extremes")
+                for key, ext in c["state_extremes"].items():
+                    if key in ("s", "e", "frozen"):
+                        continue
+                    print(f"  {key:10s} min {', '.join(f'{v:.4g}' for v in ext['min'])}")
+                    print(f"  {'':10s} max {', '.join(f'{v:.4g}' for v in ext['max'])}")
+        if checks:
+            print(report.bar_text(checks))
+        print(f"wall time {wall:.1f} s on {max(1, args.workers)} worker(s)")
+    return 1 if (args.strict and missed) else 0

@@ -1,0 +1,76 @@
+"""``rovpilot log check LOG.mcap [...]``: verify MCAP logs (exit 1 when something is wrong)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    parser = subparsers.add_parser("log", help="inspect and verify MCAP logs")
+    sub = parser.add_subparsers(dest="log_command", metavar="ACTION")
+    check = sub.add_parser(
+        "check", help="verify summary, statistics, CRCs, schemas and time order; "
+                      "recover a truncated file")
+    check.add_argument("paths", nargs="+", metavar="LOG",
+                       help="MCAP files, run directories or run names (NAME.mcap)")
+    check.add_argument("--deep", action="store_true",
+                       help="also re-read every message with mcap's own streaming reader")
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+    check.set_defaults(func=run_check)
+    info = sub.add_parser("info", help="topics, schemas, message counts, time span, metadata")
+    info.add_argument("paths", nargs="+", metavar="LOG")
+    info.set_defaults(func=run_info)
+    parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
+
+
+def run_check(args: argparse.Namespace) -> int:
+    from rovpilot.record.check import check_file
+    from rovpilot.record.reader import LogReadError, expand_run
+
+    try:
+        paths = expand_run(args.paths)
+    except LogReadError as exc:
+        print(f"rovpilot log check: {exc}", file=sys.stderr)
+        return 2
+    reports = [check_file(p, deep=args.deep) for p in paths]
+    ok = all(r.ok for r in reports)
+    if args.json:
+        print(json.dumps({"ok": ok, "files": [r.to_dict() for r in reports]}))
+    else:
+        for r in reports:
+            print(f"{r.path}: {'OK' if r.ok else 'FAILED'}")
+            for f in r.findings:
+                print(f"  {f.level:7s} {f.text}")
+    return 0 if ok else 1
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from mcap.reader import make_reader
+
+    from rovpilot.record.reader import LogReader, LogReadError
+
+    try:
+        reader = LogReader(args.paths)
+    except LogReadError as exc:
+        print(f"rovpilot log info: {exc}", file=sys.stderr)
+        return 2
+    for path in reader.paths:
+        summary = reader.summary(path)
+        if summary is None or summary.statistics is None:
+            print(f"{path}: no summary (cut short?) - see `rovpilot log check`")
+            continue
+        st = summary.statistics
+        span = (st.message_end_time - st.message_start_time) * 1e-9
+        print(f"{path}: {st.message_count} messages, {span:.3f} s of log time from "
+              f"{st.message_start_time * 1e-9:.3f} s, {st.chunk_count} chunks")
+        for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic):
+            schema = summary.schemas.get(ch.schema_id)
+            n = st.channel_message_counts.get(cid, 0)
+            print(f"  {ch.topic:24s} {schema.name if schema else '-':28s} {n:>10d}")
+        with open(path, "rb") as stream:
+            for meta in make_reader(stream).iter_metadata():
+                items = ", ".join(f"{k}={v}" for k, v in sorted(meta.metadata.items()))
+                print(f"  metadata {meta.name}: {items}")
+    return 0

@@ -1,0 +1,118 @@
+"""``rovpilot tune``: give every controller the same search budget on the tuning seeds
+of a scenario (``rovpilot.sim.tuning``) and write the best gains as a preset
+(by default the shipped ``rovpilot/control/presets/tuned.toml``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``tune`` sub-command."""
+    p = subparsers.add_parser(
+        "tune", help="tune every controller with the same search budget",
+        description="Same number of closed-loop evaluations, same objective, same tuning "
+                    "seeds for every controller; writes a gain preset (TOML).")
+    p.add_argument("--scenario", default="paper-table2", help="scenario (default paper-table2)")
+    p.add_argument("--controllers", nargs="+", default=None, help="subset of controllers")
+    p.add_argument("--budget", type=int, default=120,
+                   help="evaluations per controller (default 120)")
+    p.add_argument("--batch", type=int, default=4, help="candidates per generation (4)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the search (0)")
+    p.add_argument("--duration", type=float, default=None, help="override duration (s)")
+    p.add_argument("--output", type=Path, default=None,
+                   help="TOML to write (default: the shipped presets/tuned.toml)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _evaluate(job: tuple[Any, ...]) -> tuple[float, list[dict[str, Any]]]:
+    from rovpilot.sim.tuning import evaluate
+
+    return evaluate(job)
+
+
+def default_output() -> Path:
+    """The shipped tuned preset (package data)."""
+    from importlib import resources
+
+    return Path(str(resources.files("rovpilot.control") / "presets" / "tuned.toml"))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Tune, write the preset, print a summary; 0 on success, 2 on bad arguments."""
+    import multiprocessing as mp
+
+    import numpy as np
+    import tomli_w
+    from tqdm import tqdm
+
+    from rovpilot.control import CONTROLLER_NAMES
+    from rovpilot.control.gains import gains_to_toml_table
+    from rovpilot.sim import tuning
+    from rovpilot.sim.scenarios import get_scenario
+
+    try:
+        scenario = get_scenario(args.scenario)
+    except ValueError as exc:
+        print(f"rovpilot tune: {exc}", file=sys.stderr)
+        return 2
+    controllers = tuple(args.controllers or CONTROLLER_NAMES)
+    unknown = [c for c in controllers if c not in CONTROLLER_NAMES]
+    if unknown or args.budget < 1:
+        print(f"rovpilot tune: bad controllers {unknown} or budget {args.budget}",
+              file=sys.stderr)
+        return 2
+    out_path = args.output or default_output()
+    total = args.budget * len(controllers)
+    bar = tqdm(total=total, desc="tune", file=sys.stderr, disable=args.no_progress)
+    start = time.perf_counter()
+    results = []
+    with mp.get_context("fork").Pool(max(1, args.workers)) as pool:
+        def run_batch(jobs: list[Any]) -> list[tuple[float, list[dict[str, Any]]]]:
+            return pool.map(_evaluate, jobs, chunksize=1)
+
+        for name in controllers:
+            bar.set_postfix_str(name)
+            res = tuning.search(name, args.budget, run_batch, scenario=scenario.name,
+                                K_values=scenario.K_values, seeds=scenario.tuning_seeds,
+                                batch=args.batch, rng_seed=args.seed, duration=args.duration,
+                                start=scenario.tuning_start,
+                                on_evaluation=bar.update)
+            results.append(res)
+    bar.close()
+    wall = time.perf_counter() - start
+    doc: dict[str, Any] = {
+        "format": 1,
+        "name": "tuned",
+        "description": (f"Gains from `rovpilot tune --scenario {scenario.name} --budget "
+                        f"{args.budget} --seed {args.seed}`: same search for every "
+                        "controller, tuning seeds "
+                        + " ".join(map(str, scenario.tuning_seeds))),
+        "extends": scenario.tuning_start,
+        "tuning": {
+            "scenario": scenario.name, "budget": args.budget, "batch": args.batch,
+            "search_seed": args.seed, "tuning_seeds": list(scenario.tuning_seeds),
+            "K": list(scenario.K_values), "objective": tuning.__doc__.split("Objective")[1]
+            .split("\n\n")[0].strip().replace("\n", " ") if tuning.__doc__ else "",
+            "scores": {r.controller: {"start": r.start_score, "best": r.best_score,
+                                      "evaluations": r.evaluations} for r in results},
+        },
+    }
+    for r in results:
+        doc[r.controller] = gains_to_toml_table(
+            {k: np.asarray(v) for k, v in r.best_gains.items()})
+    header = ("# Written by `rovpilot tune` - regenerate, do not edit by hand.\n"
+              f"# Multipliers searched in log space on {scenario.tuning_start}.toml; "
+              "see rovpilot/sim/tuning.py.\n")
+    out_path.write_text(header + tomli_w.dumps(doc), encoding="utf-8")
+    for r in results:
+        print(f"{r.controller:7s} {r.evaluations:4d} evaluations  objective "
+              f"{r.start_score:8.3f} -> {r.best_score:8.3f}")
+    print(f"wrote {out_path} in {wall:.0f} s")
+    return 0

@@ -1,0 +1,81 @@
+"""PID baseline with anti-windup: tau = J^T (Kp e + Ki int(e) + Kd e_dot) + g(eta).
+
+Gains by pole placement per DOF as in Fossen's Python Vehicle Simulator: Kp = m wn^2,
+Kd = 2 zeta wn m - d, Ki = ki_ratio wn Kp (Fossen: ki_ratio = 1/10), with m the diagonal
+of the nominal M and d the linear damping. Anti-windup: the integral term is clamped to
+|Ki int(e)| <= i_max (N, N m) and frozen while thrusters saturate (conditional
+integration). e in NED (m, rad, wrapped); e_dot = eta_d_dot - J nu.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from rovpilot.control.base import KernelController
+from rovpilot.control.terms import kinematics, matvec, matvec_t, restoring, tracking_error
+from rovpilot.vehicle.params import FloatArray
+
+GAIN_NAMES: tuple[str, ...] = ("omega_n", "zeta", "ki_ratio", "i_max")
+STATE_NAMES: tuple[str, ...] = ("integral",)
+DIAG_NAMES: tuple[str, ...] = ("e",)
+ROW_KP, ROW_KI, ROW_KD, ROW_IMAX = range(4)
+
+
+@numba.njit(cache=True)
+def pid_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu: FloatArray,
+             eta_d: FloatArray, eta_d_dot: FloatArray, eta_d_ddot: FloatArray, dt: float,
+             frozen: bool, tau: FloatArray) -> None:
+    """One PID step; G rows are Kp, Ki, Kd, i_max (already pole-placed)."""
+    J = np.empty((6, 6))
+    Jinv = np.empty((6, 6))
+    Jdot = np.empty((6, 6))
+    kinematics(eta, nu, J, Jinv, Jdot)
+    e = np.empty(6)
+    tracking_error(eta, eta_d, e)
+    eta_dot = np.empty(6)
+    matvec(J, nu, eta_dot)
+    ned = np.empty(6)
+    for i in range(6):
+        edot = eta_d_dot[i] - eta_dot[i]
+        ki = G[ROW_KI, i]
+        integ = S[0, i]
+        ned[i] = G[ROW_KP, i] * e[i] + ki * integ + G[ROW_KD, i] * edot
+        if dt > 0.0 and not frozen:
+            integ += e[i] * dt
+            if ki > 0.0:
+                lim = G[ROW_IMAX, i] / ki
+                integ = min(max(integ, -lim), lim)
+            S[0, i] = integ
+        S[1, i] = e[i]
+    matvec_t(J, ned, tau)
+    g = np.empty(6)
+    restoring(P, eta, g)
+    for i in range(6):
+        tau[i] += g[i]
+
+
+class PID(KernelController):
+    """PID with pole-placement gains and anti-windup (module docstring)."""
+
+    name = "pid"
+    GAIN_NAMES = GAIN_NAMES
+    STATE_NAMES = STATE_NAMES
+    DIAG_NAMES = DIAG_NAMES
+
+    def kernel(self):  # type: ignore[no-untyped-def]
+        """The compiled step ``pid_step``."""
+        return pid_step
+
+    def _gain_rows(self) -> FloatArray:
+        g = self.gains
+        if np.any(g["omega_n"] <= 0.0) or np.any(g["zeta"] <= 0.0):
+            raise ValueError("pid gains 'omega_n' and 'zeta' must be > 0")
+        if np.any(g["ki_ratio"] < 0.0) or np.any(g["i_max"] < 0.0):
+            raise ValueError("pid gains 'ki_ratio' and 'i_max' must be >= 0")
+        m = np.diag(self.model.M)
+        wn = g["omega_n"]
+        kp = m * wn**2
+        kd = np.maximum(2.0 * g["zeta"] * wn * m - self.model.D_lin, 0.0)
+        ki = g["ki_ratio"] * wn * kp
+        return np.vstack([kp, ki, kd, g["i_max"]])

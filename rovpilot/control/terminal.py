@@ -1,0 +1,124 @@
+"""Terminal sliding-mode baselines: NTSMC (Feng, Yu & Man 2002) and ATSMC (its adaptive
+switching gain after Plestan et al. 2010). One kernel serves both.
+
+    s = e + beta sig^gamma(e_dot),  1 < gamma < 2  (e.g. 5/3)
+    eta_ddot_cmd = eta_d_ddot + (beta gamma)^-1 sig^(2-gamma)(e_dot) + k_s s + k_sw sat(s/phi)
+    tau = M J^-1 (eta_ddot_cmd - J_dot nu) + C(nu) nu + D(nu) nu + g(eta)   (inverse dynamics)
+
+NTSMC: fixed k_sw, no adaptation, no disturbance estimate. ATSMC: k_sw adapts per DOF,
+k_dot = k_bar |s| sign(|s| - eps_a) while k > mu, else k_dot = mu, bounded to
+[mu, k_max], frozen while thrusters saturate. Gains in NED acceleration units
+(k_s 1/s^2, k_sw m/s^2 or rad/s^2).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from rovpilot.control.base import KernelController
+from rovpilot.control.sliding import integrate_bounded, projected_rate, sat, sig
+from rovpilot.control.terms import kinematics, matvec, reference_velocity_tau, tracking_error
+from rovpilot.vehicle.params import FloatArray
+
+NTSMC_GAINS: tuple[str, ...] = ("beta", "gamma", "k_s", "k_sw", "boundary")
+ATSMC_GAINS: tuple[str, ...] = (*NTSMC_GAINS, "k_bar", "eps_a", "mu", "k_max")
+G_BETA, G_GAMMA, G_KS, G_KSW, G_PHI, G_KBAR, G_EPSA, G_MU, G_KMAX = range(9)
+
+
+@numba.njit(cache=True)
+def terminal_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray,
+                  nu: FloatArray, eta_d: FloatArray, eta_d_dot: FloatArray,
+                  eta_d_ddot: FloatArray, dt: float, frozen: bool, tau: FloatArray,
+                  adaptive: bool) -> None:
+    """One NTSMC (``adaptive`` False) or ATSMC step. S rows: [k (ATSMC)], s, e."""
+    J = np.empty((6, 6))
+    Jinv = np.empty((6, 6))
+    Jdot = np.empty((6, 6))
+    kinematics(eta, nu, J, Jinv, Jdot)
+    e = np.empty(6)
+    tracking_error(eta, eta_d, e)
+    eta_dot = np.empty(6)
+    matvec(J, nu, eta_dot)
+    a_cmd = np.empty(6)
+    zero = np.zeros(6)
+    d = 1 if adaptive else 0
+    for i in range(6):
+        edot = eta_d_dot[i] - eta_dot[i]
+        beta, gam = G[G_BETA, i], G[G_GAMMA, i]
+        s = e[i] + beta * sig(edot, gam)
+        k_sw = S[0, i] if adaptive else G[G_KSW, i]
+        a_cmd[i] = (eta_d_ddot[i] + sig(edot, 2.0 - gam) / (beta * gam) + G[G_KS, i] * s
+                    + k_sw * sat(s / G[G_PHI, i]))
+        if adaptive and dt > 0.0:
+            k, mu = S[0, i], G[G_MU, i]
+            if k > mu:
+                drive = abs(s) if abs(s) > G[G_EPSA, i] else -abs(s)
+                rate = projected_rate(k, drive, 1.0, 0.0, G[G_KBAR, i], 0.0, mu, mu,
+                                      G[G_KMAX, i], frozen)
+            else:
+                rate = 0.0 if frozen else mu
+            S[0, i] = integrate_bounded(k, rate, dt, mu, G[G_KMAX, i])
+        S[d, i] = s
+        S[d + 1, i] = e[i]
+    reference_velocity_tau(P, eta, nu, eta_dot, a_cmd, zero, J, Jinv, Jdot, tau)
+
+
+@numba.njit(cache=True)
+def ntsmc_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu: FloatArray,
+               eta_d: FloatArray, eta_d_dot: FloatArray, eta_d_ddot: FloatArray, dt: float,
+               frozen: bool, tau: FloatArray) -> None:
+    """NTSMC step (``terminal_step`` without adaptation)."""
+    terminal_step(P, G, S, eta, nu, eta_d, eta_d_dot, eta_d_ddot, dt, frozen, tau, False)
+
+
+@numba.njit(cache=True)
+def atsmc_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu: FloatArray,
+               eta_d: FloatArray, eta_d_dot: FloatArray, eta_d_ddot: FloatArray, dt: float,
+               frozen: bool, tau: FloatArray) -> None:
+    """ATSMC step (``terminal_step`` with the adaptive switching gain)."""
+    terminal_step(P, G, S, eta, nu, eta_d, eta_d_dot, eta_d_ddot, dt, frozen, tau, True)
+
+
+def _check_terminal(name: str, g: dict[str, FloatArray]) -> None:
+    if np.any(g["gamma"] <= 1.0) or np.any(g["gamma"] >= 2.0):
+        raise ValueError(f"{name} gain 'gamma' must be in (1, 2), e.g. 5/3")
+    for key in ("beta", "boundary"):
+        if np.any(g[key] <= 0.0):
+            raise ValueError(f"{name} gain {key!r} must be > 0")
+    for key in g:
+        if np.any(g[key] < 0.0):
+            raise ValueError(f"{name} gain {key!r} must be >= 0")
+
+
+class NTSMC(KernelController):
+    """Nonsingular terminal sliding-mode control (module docstring)."""
+
+    name = "ntsmc"
+    GAIN_NAMES = NTSMC_GAINS
+    DIAG_NAMES = ("s", "e")
+
+    def kernel(self):  # type: ignore[no-untyped-def]
+        """The compiled step ``ntsmc_step``."""
+        _check_terminal(self.name, self.gains)
+        return ntsmc_step
+
+
+class ATSMC(KernelController):
+    """Adaptive terminal sliding-mode control (module docstring). ``k_sw`` is the initial
+    switching gain."""
+
+    name = "atsmc"
+    GAIN_NAMES = ATSMC_GAINS
+    STATE_NAMES = ("k",)
+    DIAG_NAMES = ("s", "e")
+
+    def kernel(self):  # type: ignore[no-untyped-def]
+        """The compiled step ``atsmc_step``."""
+        _check_terminal(self.name, self.gains)
+        if np.any(self.gains["mu"] > self.gains["k_max"]):
+            raise ValueError("atsmc gain 'k_max' must be >= 'mu'")
+        return atsmc_step
+
+    def _initial_state(self, S: FloatArray) -> None:
+        S[0] = np.clip(self.gains["k_sw"], self.gains["mu"], self.gains["k_max"])

@@ -1,0 +1,157 @@
+"""Record a control loop's standard topics (docs/logging.md) with one call per step.
+
+The daemon, ``rovpilot sim`` and firmware_sim share this so their logs analyse the same
+way. ``step`` takes the loop's values (numpy arrays are copied by encoding) and the step's
+vehicle time in ns; the 3D-view topics (/vehicle/pose, /tf) go out at ``viz_period_s``
+of log time; ``every`` records only every k-th step (long offline runs).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from rovpilot.record import messages as m
+from rovpilot.record import topics as tp
+from rovpilot.record import viz
+from rovpilot.record.recorder import Recorder
+
+SEGMENTS_PER_MESSAGE = 2000
+
+
+def error_vectors(ref_eta: Sequence[float], ref_eta_dot: Sequence[float],
+                  eta: Sequence[float], nu: Sequence[float]) -> tuple[list[float], list[float]]:
+    """(e, e_dot): e = eta_d - eta (angles wrapped), e_dot = eta_dot_d - J(eta) nu.
+
+    Plain floats (a few microseconds; numpy's 6x6 calls cost more at this size).
+    """
+    e = [float(a) - float(b) for a, b in zip(ref_eta, eta, strict=True)]
+    for i in (3, 4, 5):
+        e[i] = (e[i] + math.pi) % (2 * math.pi) - math.pi
+    phi, th, psi = float(eta[3]), float(eta[4]), float(eta[5])
+    u, v, w, p, q, r = (float(x) for x in nu)
+    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(th), math.sin(th),
+                              math.cos(psi), math.sin(psi))
+    tt = st / ct
+    eta_dot = (
+        cp * ct * u + (-sp * cf + cp * st * sf) * v + (sp * sf + cp * cf * st) * w,
+        sp * ct * u + (cp * cf + sf * st * sp) * v + (-cp * sf + st * sp * cf) * w,
+        -st * u + ct * sf * v + ct * cf * w,
+        p + sf * tt * q + cf * tt * r,
+        cf * q - sf * r,
+        (sf * q + cf * r) / ct,
+    )
+    e_dot = [float(a) - b for a, b in zip(ref_eta_dot, eta_dot, strict=True)]
+    return e, e_dot
+
+
+def mission_message(name: str, text: str, path: str = "") -> m.Mission:
+    """/mission: the mission text as run, with its SHA-256."""
+    return m.Mission(name, text, hashlib.sha256(text.encode()).hexdigest(), path)
+
+
+def segments_message(t_ns: int, mission: str, spans: Iterable[Any],
+                     t0: float = 0.0) -> m.MissionSegments:
+    """/mission/segments from trajectory spans (objects with index, kind, speed, start, end,
+    cruise_start, cruise_end in trajectory time); ``t0`` is the vehicle time (s) of
+    trajectory time 0."""
+    return m.MissionSegments(t_ns * 1e-9, mission, [
+        m.SegmentInfo(int(s.index), str(s.kind), float(s.speed), t0 + s.start, t0 + s.end,
+                      t0 + s.cruise_start, t0 + s.cruise_end)
+        for s in spans
+    ])
+
+
+class LoopRecorder:
+    """Per-step recording of reference, estimate, truth, error, wrench, thrusters,
+    controller internals and timing on the contract's topics."""
+
+    def __init__(self, recorder: Recorder, *, viz_period_s: float = 0.1, every: int = 1,
+                 controller: str = "") -> None:
+        self.recorder = recorder
+        self.every = max(int(every), 1)
+        self.controller = controller
+        self._viz_ns = int(viz_period_s * 1e9)
+        self._next_viz: int | None = None
+        self._k = 0
+
+    def step(
+        self, t_ns: int, *, reference: Any = None, estimate: Any = None,
+        truth: tuple[Sequence[float], Sequence[float]] | None = None,
+        tau: Sequence[float] | None = None, tau_achieved: Sequence[float] | None = None,
+        thrust: Sequence[float] | None = None, pwm: Sequence[float] | None = None,
+        saturated: Sequence[bool] | None = None, internal: dict[str, Any] | None = None,
+        timing: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        """Record one control step at vehicle time ``t_ns``.
+
+        ``reference``: ``rovpilot.typedefs.Reference``; ``estimate``: ``StateEstimate``;
+        ``truth``: (eta, nu) of the simulator; ``tau``/``tau_achieved``: body wrench;
+        ``thrust`` (N) / ``pwm`` (us) / ``saturated`` per thruster; ``internal``: the
+        controller's ``internal_state()``; ``timing``: (period, jitter, telemetry_age,
+        compute) in s.
+        """
+        k, self._k = self._k, self._k + 1
+        if k % self.every:
+            return
+        rec, t = self.recorder, t_ns * 1e-9
+        if reference is not None:
+            rec.write(tp.REFERENCE, t_ns, m.Reference(
+                t, reference.eta, reference.eta_dot, reference.eta_ddot, int(reference.segment)))
+        if estimate is not None:
+            rec.write(tp.ESTIMATE, t_ns, m.State(t, estimate.eta, estimate.nu,
+                                                valid=bool(estimate.valid)))
+        if truth is not None:
+            rec.write(tp.TRUTH, t_ns, m.State(t, truth[0], truth[1]))
+        if reference is not None and estimate is not None:  # the error the controller sees
+            e, e_dot = error_vectors(reference.eta, reference.eta_dot, estimate.eta, estimate.nu)
+            rec.write(tp.ERROR, t_ns, m.Error(t, *e, *e_dot))
+        if tau is not None:
+            rec.write(tp.WRENCH, t_ns, m.Wrench(t, tau, tau if tau_achieved is None
+                                                else tau_achieved))
+        flags = [] if saturated is None else [bool(s) for s in saturated]
+        if thrust is not None:
+            rec.write(tp.THRUSTER_COMMAND, t_ns, m.Thrusters(
+                t, thrust, [] if pwm is None else pwm, flags))
+        if internal is not None:
+            rec.write(tp.CONTROL_INTERNAL, t_ns, m.ControllerState.from_internal(
+                t, self.controller, internal, flags))
+        if timing is not None:
+            rec.write(tp.TIMING, t_ns, m.LoopTiming(t, *timing))
+        pose = truth[0] if truth is not None else (estimate.eta if estimate is not None
+                                                   else None)
+        if pose is not None and (self._next_viz is None or t_ns >= self._next_viz):
+            if self._next_viz is None:
+                rec.write(tp.TF, t_ns, viz.ned_in_world(t_ns))
+            self._next_viz = t_ns + self._viz_ns
+            rec.write(tp.VEHICLE_POSE, t_ns, viz.vehicle_pose(t_ns, pose))
+            rec.write(tp.TF, t_ns, viz.body_transform(t_ns, pose))
+
+    def mission(self, t_ns: int, name: str, text: str, spans: Iterable[Any], *, path: str = "",
+                t0: float = 0.0, reference_path: Sequence[Sequence[float]] | None = None,
+                roll: bool = True) -> None:
+        """Mission start: roll to a new file, then /mission, /mission/segments (in messages of
+        up to ``SEGMENTS_PER_MESSAGE`` spans, e.g. ``Trajectory.segment_spans()``), an
+        event, and (optionally) the reference path for the 3D view (NED poses)."""
+        rec = self.recorder
+        if roll:
+            rec.roll()
+        rec.write(tp.MISSION, t_ns, mission_message(name, text, path))
+        batch: list[Any] = []
+        for span in spans:  # a 24 h wall run has ~10^5 spans: several messages
+            batch.append(span)
+            if len(batch) == SEGMENTS_PER_MESSAGE:
+                rec.write(tp.MISSION_SEGMENTS, t_ns, segments_message(t_ns, name, batch, t0))
+                batch = []
+        if batch:
+            rec.write(tp.MISSION_SEGMENTS, t_ns, segments_message(t_ns, name, batch, t0))
+        rec.write(tp.EVENTS, t_ns, m.Event(t_ns * 1e-9, "mission_start", name))
+        if reference_path is not None:
+            rec.write(tp.REFERENCE_PATH, t_ns, viz.path(t_ns, reference_path))
+
+    def event(self, t_ns: int, kind: str, detail: str = "", level: str = "info") -> None:
+        """An /events entry mirrored on /log (Foxglove's log panel)."""
+        self.recorder.write(tp.EVENTS, t_ns, m.Event(t_ns * 1e-9, kind, detail))
+        self.recorder.log(level, f"{kind}: {detail}" if detail else kind, t_ns)

@@ -1,0 +1,509 @@
+"""Read recorded runs straight into numpy arrays, one topic at a time.
+
+``read_topics(paths, topics)`` returns, per topic, ``TopicArrays``: ``log_time`` (ns,
+int64) and one float64 array per numeric field (vectors as (n, k) arrays, addressable as
+``"eta.0"``; bools and ints as 0/1 and exact floats; strings are skipped - read those small
+topics with ``read_messages``). Files are streamed chunk by chunk: each chunk's messages on
+one channel are decoded in one msgspec call into a Struct holding only the wanted fields,
+and copied into arrays preallocated from the summary's per-channel message counts.
+
+A file without summary (the recorder was killed) is read with ``mcap``'s
+``NonSeekingReader`` up to the cut; ``FileReport`` says how many messages were recovered.
+Rolled files (``run_0000.mcap``, ``run_0001.mcap``, ...) are read in order as one run.
+"""
+
+from __future__ import annotations
+
+import itertools
+import operator
+import os
+import struct
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import msgspec
+import numpy as np
+from numpy.typing import NDArray
+
+from rovpilot.record.chunks import (
+    ChunkError,
+    ChunkRef,
+    join_payloads,
+    message_index,
+    message_spans,
+    read_chunk,
+    read_message_indexes,
+    scan_time_span,
+)
+from rovpilot.record.messages import type_for_schema
+
+FloatArray = NDArray[np.float64]
+Progress = Callable[[int], None]
+_FALLBACK_BATCH = 4096
+
+
+class LogReadError(ValueError):
+    """A log cannot be read at all (not MCAP, no such file); names the file."""
+
+
+def expand_run(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
+    """Files of the run(s) named by ``paths``: a file, a directory (all ``*.mcap`` in it,
+    sorted), or a missing ``NAME.mcap`` whose rolled parts ``NAME_NNNN.mcap`` exist."""
+    out: list[Path] = []
+    for item in paths:
+        p = Path(item)
+        if p.is_dir():
+            found = sorted(p.glob("*.mcap"))
+        elif p.exists():
+            found = [p]
+        else:
+            found = sorted(p.parent.glob(f"{p.stem}_[0-9][0-9][0-9][0-9].mcap"))
+        if not found:
+            raise LogReadError(f"{p}: no MCAP file there")
+        out.extend(found)
+    return out
+
+
+@dataclass
+class FileReport:
+    """How one file was read: with its summary (complete) or recovered up to a cut."""
+
+    path: Path
+    has_summary: bool
+    messages: int = 0
+    error: str | None = None
+
+    @property
+    def recovered(self) -> bool:
+        return not self.has_summary
+
+
+@dataclass
+class TopicArrays:
+    """One topic as arrays: ``log_time`` (ns), ``publish_time`` (ns), ``fields`` by name."""
+
+    topic: str
+    schema: str
+    log_time: NDArray[np.int64]
+    publish_time: NDArray[np.int64]
+    fields: dict[str, FloatArray] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.log_time.size)
+
+    def __getitem__(self, name: str) -> FloatArray:
+        """A field by name; ``"eta.2"`` is column 2 of the vector field ``eta``."""
+        if name in self.fields:
+            return self.fields[name]
+        base, _, idx = name.rpartition(".")
+        if base in self.fields and idx.isdigit():
+            return self.fields[base][:, int(idx)]
+        raise KeyError(f"{self.topic}: no field {name!r} (have {sorted(self.fields)})")
+
+    def __contains__(self, name: str) -> bool:
+        try:
+            self[name]
+        except KeyError:
+            return False
+        return True
+
+    @property
+    def t(self) -> FloatArray:
+        """Log time in seconds (float64)."""
+        return self.log_time.astype(np.float64) * 1e-9
+
+    def names(self) -> list[str]:
+        """Flattened column names (``eta.0`` ... for vectors)."""
+        out: list[str] = []
+        for k, v in self.fields.items():
+            out.extend([k] if v.ndim == 1 else [f"{k}.{i}" for i in range(v.shape[1])])
+        return out
+
+
+# ------------------------------------------------------------------ decoding to columns
+
+
+@dataclass(frozen=True)
+class _Column:
+    name: str
+    getter: Callable[[Any], Any]
+    width: int  # 0: scalar
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, str)
+
+
+def _plan_columns(sample: Any, prefix: tuple[Any, ...] = (),
+                  via_dict: bool = False) -> list[_Column]:
+    """Numeric columns of one decoded message (Struct or dict), nested names dotted."""
+    if isinstance(sample, msgspec.Struct):
+        items = [(f, getattr(sample, f)) for f in sample.__struct_fields__]
+        is_dict = False
+    elif isinstance(sample, dict):
+        items = list(sample.items())
+        is_dict = True
+    else:
+        return []
+    out: list[_Column] = []
+    for key, value in items:
+        path = (*prefix, key)
+        dicty = via_dict or is_dict
+        if _is_number(value):
+            out.append(_Column(".".join(map(str, path)), _getter(path, dicty), 0))
+        elif isinstance(value, (list, tuple)) and value and all(_is_number(v) for v in value):
+            out.append(_Column(".".join(map(str, path)), _getter(path, dicty), len(value)))
+        elif isinstance(value, (msgspec.Struct, dict)):
+            out.extend(_plan_columns(value, path, dicty))
+    return out
+
+
+def _getter(path: tuple[Any, ...], via_dict: bool) -> Callable[[Any], Any]:
+    if not via_dict:
+        return operator.attrgetter(".".join(map(str, path)))
+
+    def get(obj: Any) -> Any:
+        for key in path:
+            try:
+                obj = obj[key] if isinstance(obj, dict) else getattr(obj, key)
+            except (KeyError, AttributeError, TypeError):
+                return None
+        return obj
+
+    return get
+
+
+def _column_values(rows: Sequence[Any], col: _Column) -> FloatArray:
+    values = [col.getter(r) for r in rows]
+    try:
+        if col.width == 0:
+            arr = np.array(values, dtype=np.float64)
+            if arr.shape == (len(rows),):
+                return arr
+        elif set(map(len, values)) == {col.width}:  # rectangular: one flat C-level pass
+            flat = itertools.chain.from_iterable(values)
+            return np.fromiter(flat, np.float64, len(rows) * col.width).reshape(-1, col.width)
+    except (TypeError, ValueError):
+        pass
+    shape = (len(rows),) if col.width == 0 else (len(rows), col.width)
+    arr = np.full(shape, np.nan)
+    for i, v in enumerate(values):  # ragged or missing values: NaN where they do not fit
+        if v is None:
+            continue
+        scalar_fits = col.width == 0 and _is_number(v)
+        if scalar_fits or (isinstance(v, (list, tuple)) and len(v) == col.width > 0):
+            arr[i] = v
+    return arr
+
+
+class _TopicDecoder:
+    """Decodes batches of one topic's JSON payloads into column arrays."""
+
+    def __init__(self, topic: str, schema: str, wanted: Sequence[str] | None) -> None:
+        self.topic = topic
+        self.schema = schema
+        cls = type_for_schema(schema)
+        self.wanted = None if wanted is None else tuple(w.split(".")[0] for w in wanted)
+        self.full_names = None if wanted is None else tuple(wanted)
+        row_type: Any = dict[str, Any]
+        if cls is not None:
+            row_type = _restricted_struct(cls, self.wanted)
+        self.decoder = msgspec.json.Decoder(list[row_type])
+        self.columns: list[_Column] | None = None
+
+    def decode(self, payload: bytes) -> dict[str, FloatArray]:
+        rows = self.decoder.decode(payload)
+        if not rows:
+            return {}
+        if self.columns is None:
+            cols = _plan_columns(rows[0])
+            if self.full_names is not None:
+                cols = [c for c in cols if any(
+                    c.name == w or c.name.startswith(w + ".") for w in self.full_names)]
+            self.columns = cols
+        return {c.name: _column_values(rows, c) for c in self.columns}
+
+
+def _restricted_struct(cls: type[msgspec.Struct], wanted: Sequence[str] | None) -> Any:
+    """A Struct type decoding only ``wanted`` fields of ``cls`` (all when None)."""
+    if wanted is None:
+        return cls
+    fields = []
+    for info in msgspec.structs.fields(cls):
+        if info.name not in wanted:
+            continue
+        if info.default is not msgspec.NODEFAULT:
+            fields.append((info.name, info.type, info.default))
+        elif info.default_factory is not msgspec.NODEFAULT:
+            fields.append((info.name, info.type, msgspec.field(
+                default_factory=info.default_factory)))
+        else:
+            fields.append((info.name, info.type))
+    fields.sort(key=lambda f: len(f) > 2)  # required fields first
+    return msgspec.defstruct(f"{cls.__name__}Columns", fields, gc=False)
+
+
+# ------------------------------------------------------------------ accumulation
+
+
+class _Store:
+    """Growing column arrays for one topic, preallocated to the expected count."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = max(int(capacity), 16)
+        self.n = 0
+        self.log_time = np.empty(self.capacity, np.int64)
+        self.publish_time = np.empty(self.capacity, np.int64)
+        self.fields: dict[str, FloatArray] = {}
+
+    def append(self, batch: TopicArrays) -> None:
+        m = len(batch)
+        if self.n + m > self.capacity:
+            self._grow(max(self.n + m, int(self.capacity * 1.5)))
+        sl = slice(self.n, self.n + m)
+        self.log_time[sl] = batch.log_time
+        self.publish_time[sl] = batch.publish_time
+        for name, arr in batch.fields.items():
+            dest = self.fields.get(name)
+            if dest is None:
+                dest = np.full((self.capacity, *arr.shape[1:]), np.nan)
+                self.fields[name] = dest
+            if dest.shape[1:] == arr.shape[1:]:
+                dest[sl] = arr
+        self.n += m
+
+    def _grow(self, capacity: int) -> None:
+        def grow(a: np.ndarray, fill: float | int) -> np.ndarray:
+            b = np.full((capacity, *a.shape[1:]), fill, dtype=a.dtype)
+            b[: self.n] = a[: self.n]
+            return b
+
+        self.log_time = grow(self.log_time, 0)
+        self.publish_time = grow(self.publish_time, 0)
+        self.fields = {k: grow(v, np.nan) for k, v in self.fields.items()}
+        self.capacity = capacity
+
+    def result(self, topic: str, schema: str) -> TopicArrays:
+        n = self.n
+        return TopicArrays(topic, schema, self.log_time[:n], self.publish_time[:n],
+                           {k: v[:n] for k, v in self.fields.items()})
+
+
+# ------------------------------------------------------------------ files
+
+
+class LogReader:
+    """A run of one or more MCAP files (in the given order) read topic-wise into arrays.
+
+    ``reports`` fills in as files are read (one ``FileReport`` per file). Chunk CRCs are
+    checked while reading unless ``validate_crcs`` is False (about 10 % faster).
+    """
+
+    def __init__(self, paths: Iterable[str | os.PathLike[str]] | str | os.PathLike[str],
+                 *, validate_crcs: bool = True) -> None:
+        if isinstance(paths, (str, os.PathLike)):
+            paths = [paths]
+        self.validate_crcs = validate_crcs
+        self.reports: list[FileReport] = []
+        self._summaries: dict[Path, Any] = {}
+        # files from parallel producers (daemon, firmware_sim truth) interleave in time, so
+        # a one-pass consumer only ever buffers about one file's worth of a topic
+        self.paths = sorted(expand_run(paths), key=self._start_time)
+
+    def summary(self, path: Path) -> Any:
+        """The mcap Summary of ``path`` (None for a file without one), read once."""
+        if path not in self._summaries:
+            self._summaries[path] = _summary(path)
+        return self._summaries[path]
+
+    def _start_time(self, path: Path) -> int:
+        span = self._file_span(path)
+        return -1 if span is None else span[0]
+
+    def _file_span(self, path: Path) -> tuple[int, int] | None:
+        s = self.summary(path)
+        if s is not None and s.statistics is not None:
+            st = s.statistics
+            return (st.message_start_time, st.message_end_time) if st.message_count else None
+        with open(path, "rb") as stream:
+            return scan_time_span(stream)
+
+    def summaries(self) -> list[Any]:
+        """Each file's mcap Summary (None for a file without one)."""
+        return [self.summary(p) for p in self.paths]
+
+    def message_counts(self) -> dict[str, int]:
+        """Messages per topic over the files that have a summary."""
+        counts: dict[str, int] = {}
+        for summary in self.summaries():
+            if summary is None or summary.statistics is None:
+                continue
+            for cid, n in summary.statistics.channel_message_counts.items():
+                ch = summary.channels.get(cid)
+                if ch is not None:
+                    counts[ch.topic] = counts.get(ch.topic, 0) + n
+        return counts
+
+    def time_span(self) -> tuple[int, int] | None:
+        """(first, last) message log time (ns) of the run; files without summary are
+        measured from their complete chunks' headers."""
+        spans = [span for span in map(self._file_span, self.paths) if span is not None]
+        if not spans:
+            return None
+        return min(a for a, _ in spans), max(b for _, b in spans)
+
+    def iter_batches(
+        self, topics: Iterable[str], fields: dict[str, Sequence[str]] | None = None,
+        progress: Progress | None = None,
+    ) -> Iterator[TopicArrays]:
+        """Batches (one per chunk and topic, in file order) of the wanted topics."""
+        wanted = set(topics)
+        decoders: dict[str, _TopicDecoder] = {}
+        self.reports = []
+        for path in self.paths:
+            summary = self.summary(path)
+            report = FileReport(path, has_summary=summary is not None)
+            self.reports.append(report)
+            with open(path, "rb") as stream:
+                if summary is not None and summary.chunk_indexes:
+                    batches = self._indexed(stream, summary, wanted, fields, decoders)
+                elif summary is not None and summary.statistics is not None \
+                        and not summary.statistics.message_count:
+                    continue  # a complete file without messages
+                else:  # no summary (cut), or messages outside chunks: stream it
+                    batches = self._recover(stream, wanted, fields, decoders, report)
+                try:
+                    for batch in batches:
+                        report.messages += len(batch)
+                        if progress is not None:
+                            progress(len(batch))
+                        yield batch
+                except (ChunkError, msgspec.DecodeError) as exc:
+                    raise LogReadError(f"{path}: {exc} (see `rovpilot log check`)") from exc
+
+    def read_topics(self, topics: Iterable[str], fields: dict[str, Sequence[str]] | None = None,
+                    progress: Progress | None = None) -> dict[str, TopicArrays]:
+        """Every wanted topic as whole arrays (topics absent from the log are left out)."""
+        topics = list(topics)
+        counts = self.message_counts()
+        stores: dict[str, _Store] = {}
+        schemas: dict[str, str] = {}
+        for batch in self.iter_batches(topics, fields, progress):
+            store = stores.get(batch.topic)
+            if store is None:
+                store = stores[batch.topic] = _Store(counts.get(batch.topic, 1024))
+                schemas[batch.topic] = batch.schema
+            store.append(batch)
+        return {t: s.result(t, schemas[t]) for t, s in stores.items()}
+
+    def read_messages(self, topic: str, message_type: type | None = None) -> list[tuple[int, Any]]:
+        """(log_time ns, decoded message) of a small topic (events, mission, segments, log)."""
+        from mcap.reader import NonSeekingReader, make_reader
+
+        out: list[tuple[int, Any]] = []
+        for path in self.paths:
+            with open(path, "rb") as stream:
+                has_summary = self.summary(path) is not None
+                reader = make_reader(stream) if has_summary else NonSeekingReader(stream)
+                try:
+                    for schema, _ch, msg in reader.iter_messages(
+                            topics=[topic], log_time_order=False):
+                        cls = message_type or (type_for_schema(schema.name) if schema else None)
+                        obj = (msgspec.json.decode(msg.data, type=cls) if cls
+                               else msgspec.json.decode(msg.data))
+                        out.append((msg.log_time, obj))
+                except Exception:  # a truncated file: keep what came before the cut
+                    if has_summary:
+                        raise
+        return out
+
+    # ------------------------------------------------------------------ internals
+
+    def _indexed(self, stream: IO[bytes], summary: Any, wanted: set[str],
+                 fields: dict[str, Sequence[str]] | None,
+                 decoders: dict[str, _TopicDecoder]) -> Iterator[TopicArrays]:
+        channels = {cid: ch for cid, ch in summary.channels.items() if ch.topic in wanted}
+        for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            present = [cid for cid in ci.message_index_offsets if cid in channels]
+            if not present:
+                continue
+            ref = ChunkRef(ci.chunk_start_offset, ci.chunk_length, ci.message_start_time,
+                           ci.message_end_time, ci.message_index_offsets,
+                           ci.message_index_length, ci.compression, ci.uncompressed_size)
+            records = read_chunk(stream, ref, self.validate_crcs)
+            indexes = read_message_indexes(stream, ref)
+            for cid in sorted(present):
+                ch = channels[cid]
+                index = message_index(indexes, ref, cid)
+                if index.size == 0:
+                    continue
+                spans = message_spans(records, index, cid, ref.offset)
+                schema = summary.schemas[ch.schema_id].name if ch.schema_id else ""
+                dec = _decoder_for(decoders, ch.topic, schema, fields)
+                yield TopicArrays(ch.topic, schema, spans.log_time, spans.publish_time,
+                                  dec.decode(join_payloads(records, spans)))
+
+    def _recover(self, stream: IO[bytes], wanted: set[str],
+                 fields: dict[str, Sequence[str]] | None, decoders: dict[str, _TopicDecoder],
+                 report: FileReport) -> Iterator[TopicArrays]:
+        from mcap.reader import NonSeekingReader
+
+        pending: dict[str, tuple[str, list[int], list[int], list[bytes]]] = {}
+
+        def flush(topic: str) -> TopicArrays:
+            schema, logs, pubs, datas = pending.pop(topic)
+            dec = _decoder_for(decoders, topic, schema, fields)
+            return TopicArrays(topic, schema, np.array(logs, np.int64), np.array(pubs, np.int64),
+                               dec.decode(b"[" + b",".join(datas) + b"]"))
+
+        try:
+            for schema, channel, msg in NonSeekingReader(stream).iter_messages(
+                    topics=list(wanted), log_time_order=False):
+                entry = pending.get(channel.topic)
+                if entry is None:
+                    entry = pending[channel.topic] = (schema.name if schema else "", [], [], [])
+                entry[1].append(msg.log_time)
+                entry[2].append(msg.publish_time)
+                entry[3].append(msg.data)
+                if len(entry[1]) >= _FALLBACK_BATCH:
+                    yield flush(channel.topic)
+        except Exception as exc:  # the cut: a partial record, a bad chunk, no footer
+            report.error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        else:
+            if not report.has_summary:
+                report.error = "no summary section"
+        for topic in list(pending):
+            yield flush(topic)
+
+
+def _decoder_for(decoders: dict[str, _TopicDecoder], topic: str, schema: str,
+                 fields: dict[str, Sequence[str]] | None) -> _TopicDecoder:
+    dec = decoders.get(topic)
+    if dec is None:
+        wanted = None if fields is None else fields.get(topic)
+        dec = decoders[topic] = _TopicDecoder(topic, schema, wanted)
+    return dec
+
+
+def _summary(path: Path) -> Any:
+    """The file's mcap Summary, or None when it has none (truncated or unfinished)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as stream:
+            return make_reader(stream).get_summary()
+    except FileNotFoundError as exc:
+        raise LogReadError(f"{path}: no such file") from exc
+    except (McapError, OSError, ValueError, EOFError, KeyError, struct.error):
+        # a cut or damaged footer; a file that is not MCAP at all fails again when read
+        return None
+
+
+def read_topics(paths: Iterable[str | os.PathLike[str]] | str | os.PathLike[str],
+                topics: Iterable[str], fields: dict[str, Sequence[str]] | None = None,
+                ) -> dict[str, TopicArrays]:
+    """Convenience: ``LogReader(paths).read_topics(topics, fields)``."""
+    return LogReader(paths).read_topics(topics, fields)

@@ -1,0 +1,347 @@
+"""The recorder every producer uses: non-blocking ``write`` into a bounded queue, MCAP
+writing (JSON + jsonschema, zstd chunks) in a separate thread.
+
+Producer side (the control loop): ``write(topic, log_time_ns, obj)`` encodes ``obj`` with
+msgspec (a snapshot, so the caller may reuse its arrays) and appends one tuple to a bounded
+deque: a few microseconds, no lock, no disk. When the queue is full the sample is dropped
+and counted (``dropped``); the writer thread reports drops on ``/log`` and in the file's
+``rovpilot.recorder`` metadata. ``overflow="block"`` makes ``write`` wait for room instead
+(offline simulations that must not lose data and have no deadline).
+
+Writer side: encodes nothing, only appends to the current MCAP file, closes the open chunk
+every ``flush_period_s`` of wall time (so a SIGKILL loses at most that much) and rolls to
+the next file when the log time has advanced ``roll_period_s`` past the file's first message
+or when ``roll()`` is called (e.g. at each mission start). Files of one run are
+``<prefix>_0000.mcap``, ``<prefix>_0001.mcap``, ... in one directory.
+
+Time is always given by the caller (log and publish times in ns); the writer thread uses a
+monotonic clock only for its flush timer.
+"""
+
+from __future__ import annotations
+
+import atexit
+import collections
+import contextlib
+import functools
+import os
+import threading
+import time
+import weakref
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Literal
+
+import msgspec
+from mcap.writer import CompressionType, Writer
+
+from rovpilot.exceptions import RovpilotError
+from rovpilot.record.messages import LOG_LEVELS, Log, Message, Time
+from rovpilot.record.schema import MESSAGE_ENCODING, SCHEMA_ENCODING, schema_bytes
+
+LOG_TOPIC = "/log"
+FORMAT_VERSION = "rovpilot-record/1"
+_ROLL = object()  # queue sentinel: roll to the next file
+_BATCH = 64  # messages written between voluntary GIL releases (~0.5 ms)
+
+
+class RecorderError(RovpilotError):
+    """The recorder cannot accept or write data (closed, writer failed, bad topic type)."""
+
+
+def _enc_hook(obj: Any) -> Any:
+    tolist = getattr(obj, "tolist", None)  # numpy arrays and scalars
+    if tolist is not None:
+        return tolist()
+    raise NotImplementedError(f"cannot record objects of type {type(obj).__name__}")
+
+
+def _close_at_exit(ref: weakref.ref[Recorder]) -> None:
+    recorder = ref()
+    if recorder is not None:
+        with contextlib.suppress(RecorderError):
+            recorder.close(timeout=10.0)
+
+
+@dataclass
+class _OpenFile:
+    path: Path
+    stream: IO[bytes]
+    writer: Writer
+    first_log_time: int | None = None
+    channels: dict[str, int] = field(default_factory=dict)
+    sequences: dict[int, int] = field(default_factory=dict)
+    written: int = 0
+
+
+class Recorder:
+    """Record typed messages to rolling MCAP files without blocking the producer.
+
+    ``path_or_dir``: a directory (files ``<prefix>_NNNN.mcap`` inside it) or a file name
+    ``NAME.mcap`` (files ``NAME_NNNN.mcap`` beside it). Existing files are never overwritten
+    (``FileExistsError`` names the file). ``roll_period_s`` of log time per file (None: no
+    time-based roll); ``flush_period_s`` of wall time between chunk flushes; ``queue_size``
+    samples of buffering.
+    """
+
+    def __init__(
+        self,
+        path_or_dir: str | os.PathLike[str],
+        *,
+        roll_period_s: float | None = 3600.0,
+        flush_period_s: float = 1.0,
+        queue_size: int = 65536,
+        overflow: Literal["drop", "block"] = "drop",
+        prefix: str = "run",
+        metadata: dict[str, str] | None = None,
+        chunk_size: int = 1024 * 1024,
+    ) -> None:
+        target = Path(path_or_dir)
+        if target.suffix == ".mcap":
+            self.directory, self.prefix = target.parent, target.stem
+        else:
+            self.directory, self.prefix = target, prefix
+        if overflow not in ("drop", "block"):
+            raise ValueError(f"overflow: expected 'drop' or 'block', got {overflow!r}")
+        if queue_size < 1:
+            raise ValueError(f"queue_size: must be >= 1, got {queue_size}")
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self._roll_ns = None if roll_period_s is None else int(roll_period_s * 1e9)
+        self._flush_period = float(flush_period_s)
+        self._queue_size = int(queue_size)
+        self._block = overflow == "block"
+        self._metadata = dict(metadata or {})
+        self._chunk_size = int(chunk_size)
+        self._encoder = msgspec.json.Encoder(enc_hook=_enc_hook)
+        self._queue: collections.deque[tuple[Any, ...]] = collections.deque()
+        self._types: dict[str, type[Message]] = {}
+        self._wake = threading.Event()
+        self._room = threading.Event()
+        self._closing = False
+        self._closed = False
+        self.dropped = 0
+        self.written = 0
+        self.paths: list[Path] = []
+        self.error: BaseException | None = None
+        self._file: _OpenFile | None = None
+        self._last_log_time = 0
+        self._reported_dropped = 0
+        self._check_free(0)
+        self._thread = threading.Thread(target=self._run, name="rovpilot-recorder", daemon=True)
+        self._thread.start()
+        # finish the file if the owner forgets close() (a crash still leaves a readable file)
+        self._at_exit = functools.partial(_close_at_exit, weakref.ref(self))
+        atexit.register(self._at_exit)
+
+    # ------------------------------------------------------------------ producer API
+
+    def register(self, topic: str, message_type: type[Message]) -> None:
+        """Declare the type of ``topic`` ahead of use (needed to write pre-encoded bytes)."""
+        known = self._types.get(topic)
+        if known is not None and known is not message_type:
+            raise RecorderError(
+                f"topic {topic}: already recorded as {known.schema_name}, "
+                f"not {message_type.schema_name}"
+            )
+        if not getattr(message_type, "schema_name", ""):
+            raise RecorderError(f"topic {topic}: {message_type!r} has no schema_name")
+        self._types[topic] = message_type
+
+    def write(
+        self, topic: str, log_time_ns: int, obj: Message | bytes,
+        publish_time_ns: int | None = None,
+    ) -> bool:
+        """Queue one message; returns False when it was dropped (queue full or writer down).
+
+        ``obj`` is a message Struct, or its JSON bytes for a topic declared by ``register``.
+        Times are ns on the vehicle's clock (log) and the producer's clock (publish; defaults
+        to the log time).
+        """
+        if self._closing:
+            raise RecorderError(f"topic {topic}: recorder is closed")
+        if type(obj) is bytes:
+            if topic not in self._types:
+                raise RecorderError(f"topic {topic}: register() the type before writing bytes")
+            data = obj
+        else:
+            cls = type(obj)
+            if self._types.get(topic) is not cls:
+                self.register(topic, cls)
+            data = self._encoder.encode(obj)
+        if (len(self._queue) >= self._queue_size and not self._wait_for_room()) \
+                or self.error is not None:
+            self.dropped += 1
+            return False
+        self._queue.append((topic, log_time_ns,
+                            log_time_ns if publish_time_ns is None else publish_time_ns, data))
+        return True
+
+    def log(self, level: int | str, text: str, log_time_ns: int) -> bool:
+        """Record a line on ``/log`` (foxglove.Log); level 1..5 or its name ("warning")."""
+        if isinstance(level, str):
+            if level.lower() not in LOG_LEVELS[1:]:
+                raise ValueError(f"log level {level!r}: expected one of {LOG_LEVELS[1:]}")
+            number = LOG_LEVELS.index(level.lower())
+        else:
+            number = int(level)
+        return self.write(LOG_TOPIC, log_time_ns, Log(Time.from_ns(log_time_ns), number, text))
+
+    def roll(self) -> None:
+        """Close the current file and continue in the next one (e.g. at a mission start)."""
+        if self._closing:
+            raise RecorderError("roll: recorder is closed")
+        self._queue.append((_ROLL,))
+        self._wake.set()
+
+    def close(self, timeout: float | None = None) -> None:
+        """Write everything queued, finish the file (summary, metadata) and stop the thread.
+
+        Idempotent. Raises ``RecorderError`` if the writer thread failed.
+        """
+        if not self._closed:
+            self._closing = True
+            self._wake.set()
+            self._thread.join(timeout)
+            self._closed = not self._thread.is_alive()
+            if self._closed:
+                atexit.unregister(self._at_exit)
+        if self.error is not None:
+            raise RecorderError(f"{self.directory}: writer failed: {self.error}") from self.error
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def queued(self) -> int:
+        """Samples waiting for the writer thread."""
+        return len(self._queue)
+
+    def _wait_for_room(self) -> bool:
+        if not self._block or self.error is not None:
+            return False
+        while len(self._queue) >= self._queue_size:
+            if self.error is not None or not self._thread.is_alive():
+                return False
+            self._room.clear()
+            self._wake.set()
+            self._room.wait(0.1)
+        return True
+
+    # ------------------------------------------------------------------ writer thread
+
+    def _run(self) -> None:
+        next_flush = time.monotonic() + self._flush_period
+        try:
+            while True:
+                if not self._queue:
+                    if self._closing:
+                        break
+                    self._room.set()
+                    self._wake.wait(min(0.02, self._flush_period))
+                    self._wake.clear()
+                else:
+                    self._drain_batch()
+                now = time.monotonic()
+                if now >= next_flush:
+                    self._report_drops()
+                    if self._file is not None:
+                        self._file.writer.flush()
+                    next_flush = now + self._flush_period
+            self._report_drops()
+            self._finish_file("close")
+        except BaseException as exc:  # the producer sees it via .error and close()
+            self.error = exc
+            self._queue.clear()
+            self._room.set()
+            self._abandon_file()
+
+    def _drain_batch(self) -> None:
+        queue = self._queue
+        for _ in range(_BATCH):
+            if not queue:
+                break
+            item = queue.popleft()
+            if item[0] is _ROLL:
+                self._finish_file("roll")
+            else:
+                self._write_item(*item)
+        self._room.set()
+        time.sleep(0)  # hand the GIL to the control loop between batches
+
+    def _write_item(self, topic: str, log_time: int, publish_time: int, data: bytes) -> None:
+        f = self._file
+        if f is None:
+            f = self._open_next()
+        elif (self._roll_ns is not None and f.first_log_time is not None
+              and log_time - f.first_log_time >= self._roll_ns):
+            self._finish_file("roll")
+            f = self._open_next()
+        if f.first_log_time is None:
+            f.first_log_time = log_time
+        channel = f.channels.get(topic)
+        if channel is None:
+            cls = self._types[topic]
+            schema_id = f.writer.register_schema(
+                cls.schema_name, SCHEMA_ENCODING, schema_bytes(cls)
+            )
+            channel = f.writer.register_channel(topic, MESSAGE_ENCODING, schema_id)
+            f.channels[topic] = channel
+        seq = f.sequences.get(channel, 0)
+        f.sequences[channel] = seq + 1
+        f.writer.add_message(channel, log_time, data, publish_time, seq)
+        f.written += 1
+        self.written += 1
+        self._last_log_time = log_time
+
+    def _report_drops(self) -> None:
+        dropped = self.dropped
+        if dropped == self._reported_dropped:
+            return
+        new = dropped - self._reported_dropped
+        self._reported_dropped = dropped
+        if LOG_TOPIC not in self._types:
+            self._types[LOG_TOPIC] = Log
+        t = self._last_log_time  # the newest written sample's time keeps /log in order
+        text = f"recorder queue full: dropped {new} samples ({dropped} in total)"
+        self._write_item(LOG_TOPIC, t, t, self._encoder.encode(Log(Time.from_ns(t), 3, text)))
+
+    def _check_free(self, index: int) -> Path:
+        path = self.directory / f"{self.prefix}_{index:04d}.mcap"
+        if path.exists():
+            raise FileExistsError(f"{path}: log file exists; choose another directory or prefix")
+        return path
+
+    def _open_next(self) -> _OpenFile:
+        index = len(self.paths)
+        path = self._check_free(index)
+        stream = open(path, "wb")  # noqa: SIM115 - closed in _finish_file
+        writer = Writer(stream, chunk_size=self._chunk_size, compression=CompressionType.ZSTD)
+        writer.start(profile="", library=FORMAT_VERSION)
+        writer.add_metadata("rovpilot.run", {
+            "format": FORMAT_VERSION, "prefix": self.prefix, "part": str(index),
+            **self._metadata,
+        })
+        self.paths.append(path)
+        self._file = _OpenFile(path, stream, writer)
+        return self._file
+
+    def _finish_file(self, reason: str) -> None:
+        f = self._file
+        if f is None:
+            return
+        self._file = None
+        f.writer.add_metadata("rovpilot.recorder", {
+            "written": str(f.written), "dropped_total": str(self.dropped),
+            "closed_by": reason,
+        })
+        f.writer.finish()
+        f.stream.close()
+
+    def _abandon_file(self) -> None:
+        f, self._file = self._file, None
+        if f is not None:
+            with contextlib.suppress(OSError):
+                f.stream.close()

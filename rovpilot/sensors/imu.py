@@ -1,0 +1,150 @@
+"""A MEMS IMU like the paper's (MPU-6050 class): accelerometer +-2 g at 16384 LSB/g and
+gyroscope +-2000 deg/s at 16.4 LSB/(deg/s), with white noise, a random-walk bias and
+quantization to the ADC counts (saturating at the range).
+
+Body frame FRD. The accelerometer measures specific force f = a - g (m/s^2): at rest and
+level it reads (0, 0, -g). The gyroscope measures the body rates (p, q, r) in rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rovpilot.sensors.noise import GaussianBlock
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+STANDARD_GRAVITY = 9.80665  # m/s^2, the value IMU datasheets and ArduPilot use for "1 g"
+
+
+@dataclass(frozen=True)
+class ImuConfig:
+    """IMU noise and scale. Noise values are standard deviations per sample; bias walks
+    are random-walk intensities (unit / sqrt(s)); initial biases are drawn once with the
+    ``*_bias_initial`` standard deviation."""
+
+    accel_range_g: float = 2.0
+    accel_lsb_per_g: float = 16384.0
+    gyro_range_dps: float = 2000.0
+    gyro_lsb_per_dps: float = 16.4
+    accel_noise: float = 0.02  # m/s^2
+    gyro_noise: float = 0.002  # rad/s
+    accel_bias_initial: float = 0.02  # m/s^2
+    gyro_bias_initial: float = 0.002  # rad/s
+    accel_bias_walk: float = 5e-4  # m/s^2/sqrt(s)
+    gyro_bias_walk: float = 5e-5  # rad/s/sqrt(s)
+
+    def __post_init__(self) -> None:
+        for name in ("accel_range_g", "accel_lsb_per_g", "gyro_range_dps", "gyro_lsb_per_dps"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"imu {name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("accel_noise", "gyro_noise", "accel_bias_initial", "gyro_bias_initial",
+                     "accel_bias_walk", "gyro_bias_walk"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"imu {name} must be >= 0, got {getattr(self, name)!r}")
+
+    @property
+    def accel_lsb(self) -> float:
+        """Accelerometer resolution (m/s^2 per count)."""
+        return STANDARD_GRAVITY / self.accel_lsb_per_g
+
+    @property
+    def gyro_lsb(self) -> float:
+        """Gyroscope resolution (rad/s per count)."""
+        return math.radians(1.0 / self.gyro_lsb_per_dps)
+
+    @property
+    def accel_max_counts(self) -> int:
+        """Largest accelerometer reading in counts (saturation, int16-limited)."""
+        return min(int(self.accel_range_g * self.accel_lsb_per_g), 32767)
+
+    @property
+    def gyro_max_counts(self) -> int:
+        """Largest gyroscope reading in counts (saturation, int16-limited)."""
+        return min(int(self.gyro_range_dps * self.gyro_lsb_per_dps), 32767)
+
+
+@dataclass(frozen=True)
+class ImuSample:
+    """One IMU reading: raw ADC counts and the same values in SI (body frame FRD)."""
+
+    accel_counts: IntArray
+    gyro_counts: IntArray
+    accel: FloatArray  # m/s^2, quantized specific force
+    gyro: FloatArray  # rad/s, quantized body rates
+
+    @property
+    def accel_mg(self) -> FloatArray:
+        """Acceleration in milli-g (MAVLink RAW_IMU / SCALED_IMU units)."""
+        return self.accel / STANDARD_GRAVITY * 1000.0
+
+    @property
+    def gyro_mrad(self) -> FloatArray:
+        """Body rates in mrad/s (MAVLink RAW_IMU / SCALED_IMU units)."""
+        return self.gyro * 1000.0
+
+
+def specific_force_body(
+    eta: ArrayLike, nu: ArrayLike, nu_dot: ArrayLike, gravity: float = STANDARD_GRAVITY
+) -> FloatArray:
+    """Specific force f = a - g in body frame (m/s^2) from the NED pose ``eta``, body
+    velocity ``nu`` and its derivative ``nu_dot``: a = v_dot + omega x v."""
+    phi, theta = np.asarray(eta, dtype=float)[3:5].tolist()
+    u, v, w, p, q, r = np.asarray(nu, dtype=float)[:6].tolist()
+    du, dv, dw = np.asarray(nu_dot, dtype=float)[:3].tolist()
+    ct = math.cos(theta)
+    # gravity in body frame: R^T [0, 0, g] = g [-sin(theta), cos(theta) sin(phi), cos cos]
+    return np.array([
+        du + q * w - r * v + gravity * math.sin(theta),
+        dv + r * u - p * w - gravity * ct * math.sin(phi),
+        dw + p * v - q * u - gravity * ct * math.cos(phi),
+    ])
+
+
+class Imu:
+    """Seeded IMU model. Call ``step(dt)`` to let the biases drift, ``measure`` to read."""
+
+    def __init__(self, config: ImuConfig | None = None, seed: int = 0) -> None:
+        self.config = config or ImuConfig()
+        self._noise = GaussianBlock(seed)
+        c = self.config
+        self.accel_bias: FloatArray = c.accel_bias_initial * self._noise.take(3)
+        self.gyro_bias: FloatArray = c.gyro_bias_initial * self._noise.take(3)
+
+    def step(self, dt: float) -> None:
+        """Advance the bias random walks by ``dt`` seconds."""
+        if dt <= 0.0:
+            return
+        c = self.config
+        root = math.sqrt(dt)
+        z = self._noise.take(6)
+        self.accel_bias = self.accel_bias + (c.accel_bias_walk * root) * z[:3]
+        self.gyro_bias = self.gyro_bias + (c.gyro_bias_walk * root) * z[3:]
+
+    def measure(self, specific_force: ArrayLike, omega: ArrayLike) -> ImuSample:
+        """Read the IMU given the true specific force (m/s^2) and body rates (rad/s)."""
+        c = self.config
+        f = np.asarray(specific_force, dtype=float)[:3]
+        w = np.asarray(omega, dtype=float)[:3]
+        z = self._noise.take(6)
+        a_true = f + self.accel_bias + c.accel_noise * z[:3]
+        g_true = w + self.gyro_bias + c.gyro_noise * z[3:]
+        a_counts = _quantize(a_true, c.accel_lsb, c.accel_max_counts)
+        g_counts = _quantize(g_true, c.gyro_lsb, c.gyro_max_counts)
+        return ImuSample(
+            accel_counts=a_counts,
+            gyro_counts=g_counts,
+            accel=a_counts * c.accel_lsb,
+            gyro=g_counts * c.gyro_lsb,
+        )
+
+
+def _quantize(values: FloatArray, lsb: float, max_counts: int) -> IntArray:
+    """Round to ADC counts and saturate at +-max_counts."""
+    counts = np.rint(np.nan_to_num(values / lsb)).astype(np.int64)
+    return np.clip(counts, -max_counts, max_counts)

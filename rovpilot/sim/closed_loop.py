@@ -1,0 +1,203 @@
+"""The in-process closed loop: plant + (optional) estimator + controller + (optional)
+allocation, at a fixed control period that is a whole number of plant steps.
+
+Per control period, at plant time t: reference r = trajectory.sample(t); estimate (truth
+by default, or ``estimator(t, plant)``); tau = controller.step(t, estimate, r); with an
+allocator, thrusts = allocate(tau) and the saturation flags go back to the controller,
+otherwise tau drives an ideal-actuation plant; metrics accumulate; the optional
+``callback`` sees the step (the recorder hook of ``rovpilot sim``); the plant advances one
+control period holding the command. No I/O, no clocks.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rovpilot.control.base import Controller
+from rovpilot.sim.metrics import TrackingMetrics, accumulate, new_accumulator
+from rovpilot.typedefs import Reference, StateEstimate
+from rovpilot.vehicle.params import FloatArray
+
+#: A run stops as diverged when a position error exceeds this (m) or the state is not finite.
+DIVERGENCE_LIMIT_M = 1000.0
+
+
+class Trajectory(Protocol):
+    """Anything that gives the reference at a time (mission trajectories, ``Helix``)."""
+
+    def sample(self, t: float) -> Reference:
+        """Reference at vehicle time t (s)."""
+        ...
+
+
+class PlantLike(Protocol):
+    """The parts of ``rovpilot.vehicle.plant.Plant`` the loop uses."""
+
+    t: float
+    dt: float
+    ideal: bool
+
+    @property
+    def eta(self) -> FloatArray: ...
+
+    @property
+    def nu(self) -> FloatArray: ...
+
+    def reset(self, eta0: ArrayLike | None = None, nu0: ArrayLike | None = None) -> None: ...
+
+    def advance(self, command: ArrayLike, duration: float) -> int: ...
+
+    def step(self, command: ArrayLike) -> None: ...
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """What the callback sees at each control step (arrays are live buffers: copy them
+    to keep them)."""
+
+    t: float
+    estimate: StateEstimate
+    reference: Reference
+    tau: FloatArray
+    command: FloatArray
+    saturated: bool
+
+
+StepCallback = Callable[[StepRecord, PlantLike, Controller], None]
+Estimator = Callable[[float, PlantLike], StateEstimate]
+
+
+@dataclass
+class RunResult:
+    """Outcome of one closed-loop run."""
+
+    metrics: TrackingMetrics
+    duration: float
+    diverged: bool
+    diverged_at: float | None
+    final_state: dict[str, float | list[float]]
+    state_extremes: dict[str, tuple[list[float], list[float]]] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        m = self.metrics
+        return {
+            "mse": [float(v) for v in m.mse[:3]],
+            "mae": [float(v) for v in m.mae[:3]],
+            "max_abs_error": [float(v) for v in m.max_abs],
+            "max_angle_error_deg": [float(v) for v in m.max_angle_error_deg],
+            "rms_tau": [float(v) for v in m.rms_tau],
+            "rms_force": m.rms_force,
+            "rms_moment": m.rms_moment,
+            "saturation_time": m.saturation_time,
+            "duration": self.duration,
+            "diverged": self.diverged,
+            "diverged_at": self.diverged_at,
+            "state_extremes": {k: {"min": lo, "max": hi}
+                               for k, (lo, hi) in self.state_extremes.items()},
+        }
+
+
+class ClosedLoop:
+    """One plant, one controller, one trajectory (see the module docstring).
+
+    ``allocator``: object with ``allocate(tau) -> result`` having ``thrust`` and
+    ``saturated`` (``rovpilot.vehicle.allocation.Allocator``); required for a
+    thruster-actuated plant. ``control_period``: seconds, a multiple of ``plant.dt``
+    (default: one plant step). ``monitor_every``: every how many control steps the
+    controller's internal states are sampled for ``RunResult.state_extremes`` (0: never).
+    """
+
+    def __init__(self, plant: PlantLike, controller: Controller, trajectory: Trajectory, *,
+                 allocator: Any | None = None, estimator: Estimator | None = None,
+                 callback: StepCallback | None = None, control_period: float | None = None,
+                 monitor_every: int = 0) -> None:
+        if not plant.ideal and allocator is None:
+            raise ValueError("a thruster-actuated plant needs an allocator (tau -> thrusts)")
+        if plant.ideal and allocator is not None:
+            raise ValueError("an ideal-actuation plant takes tau directly; drop the allocator")
+        period = plant.dt if control_period is None else float(control_period)
+        ratio = period / plant.dt
+        if period <= 0.0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"control period {period} s must be a positive multiple of the "
+                             f"plant step {plant.dt} s")
+        self.plant = plant
+        self.controller = controller
+        self.trajectory = trajectory
+        self.allocator = allocator
+        self.estimator = estimator
+        self.callback = callback
+        self.substeps = round(ratio)
+        self.control_period = self.substeps * plant.dt
+        self.monitor_every = int(monitor_every)
+
+    def run(self, duration: float, eta0: ArrayLike | None = None,
+            nu0: ArrayLike | None = None) -> RunResult:
+        """Reset plant and controller, run ``duration`` s, return metrics."""
+        plant, ctrl = self.plant, self.controller
+        plant.reset(eta0, nu0)
+        ctrl.reset()
+        acc = new_accumulator()
+        steps = round(duration / self.control_period)
+        truth = StateEstimate(t=0.0, eta=plant.eta, nu=plant.nu)  # live views of the state
+        extremes: dict[str, tuple[list[float], list[float]]] = {}
+        diverged_at: float | None = None
+        substeps, period = self.substeps, self.control_period
+        for k in range(steps):
+            t = k * period
+            ref = self.trajectory.sample(t)
+            if self.estimator is None:
+                truth.t = t
+                est = truth
+            else:
+                est = self.estimator(t, plant)
+            tau = ctrl.step(t, est, ref)
+            saturated = False
+            if self.allocator is not None:
+                res = self.allocator.allocate(tau)
+                command = res.thrust
+                saturated = bool(np.any(res.saturated))
+                ctrl.notify_saturation(res.saturated)
+            else:
+                command = tau
+            worst = accumulate(acc, plant.eta, ref.eta, tau, saturated)
+            if self.callback is not None:
+                self.callback(StepRecord(t, est, ref, tau, command, saturated), plant, ctrl)
+            if self.monitor_every and k % self.monitor_every == 0:
+                _update_extremes(extremes, ctrl.internal_state())
+            if not worst <= DIVERGENCE_LIMIT_M or not math.isfinite(float(tau.sum())):
+                diverged_at = t
+                break
+            if substeps == 1:
+                plant.step(command)
+            else:
+                plant.advance(command, period)
+        if self.monitor_every:
+            _update_extremes(extremes, ctrl.internal_state())
+        return RunResult(
+            metrics=TrackingMetrics.from_accumulator(acc, period),
+            duration=steps * period if diverged_at is None else diverged_at,
+            diverged=diverged_at is not None,
+            diverged_at=diverged_at,
+            final_state=ctrl.internal_state(),
+            state_extremes=extremes,
+        )
+
+
+def _update_extremes(extremes: dict[str, tuple[list[float], list[float]]],
+                     state: dict[str, float | list[float]]) -> None:
+    """Per-key, per-DOF running min and max of the controller's internal states."""
+    for key, value in state.items():
+        vals = value if isinstance(value, list) else [value]
+        if key in extremes:
+            lo, hi = extremes[key]
+            extremes[key] = ([min(a, b) for a, b in zip(lo, vals, strict=True)],
+                             [max(a, b) for a, b in zip(hi, vals, strict=True)])
+        else:
+            extremes[key] = (list(vals), list(vals))

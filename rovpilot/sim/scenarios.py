@@ -1,0 +1,160 @@
+"""The named scenarios of docs/experiments.md (S1, S5), run in process.
+
+``run_case`` runs one (scenario, controller, K, seed) and returns a JSON-ready dict; it
+is a top-level function so worker processes can run cases in parallel.
+
+Decisions (the paper leaves them open): helix a = 0.05 rad/s, b = 0.05 m/s (0.5 m/s
+horizontal); K*rand on all six DOF in the body frame, redrawn every plant step; nominal
+model = true model (no perturbation) unless a case asks for one; the controller runs at
+the plant step (1 kHz) in the 20 s scenarios. paper-longrun: the paper integrates
+100,000 s with 1 s steps. A zero-order-hold controller that slow is unstable here: the
+model feedforward cancels the roll restoring moment (about 7.2 N m/rad) with one period
+of delay, which acts as negative roll damping of about 7.2 N m/rad x T against the
+vehicle's 0.5 N m s/rad (unstable already at T = 0.1 s, checked). We run the controller
+at 20 Hz (0.05 s) and the plant at 100 Hz (RK4, 0.01 s, K*rand redrawn every plant
+step); a 600 s check with these gains gives the same max errors (within 3 %) at 1 ms,
+10 ms and 50 ms control periods.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rovpilot.sim.reference import Helix
+
+PAPER_TABLE2: dict[str, dict[str, tuple[float, float, float]]] = {
+    "mdsmac": {"mse": (0.205, 0.063, 0.008), "mae": (0.269, 0.239, 0.087)},
+    "atsmc": {"mse": (0.341, 0.256, 0.187), "mae": (0.400, 0.365, 0.411)},
+    "ntsmc": {"mse": (5.269, 5.433, 0.137), "mae": (1.805, 1.824, 0.367)},
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One named experiment. ``seeds``: held-out seeds reported by ``compare``;
+    ``tuning_seeds``: seeds ``tune`` optimises on (disjoint)."""
+
+    name: str
+    description: str
+    duration: float
+    plant_dt: float
+    control_period: float
+    eta0: tuple[float, ...]
+    K_values: tuple[float, ...]
+    seeds: tuple[int, ...]
+    tuning_seeds: tuple[int, ...]
+    actuation: str = "ideal"
+    controllers: tuple[str, ...] = ("mdsmac", "atsmc", "ntsmc", "smc", "pid")
+    gains_override: dict[str, str] = field(default_factory=dict)
+    vehicle: str = "paper-rov"
+    bar: bool = True
+    monitor_every: int = 0
+    default_gains: str = "default"
+    tuning_start: str = "default"
+
+
+_TABLE2 = dict(duration=20.0, plant_dt=0.001, control_period=0.001,
+               eta0=(0.0, 10.0, 0.0, 0.0, 0.0, 0.0), K_values=(1.0, 10.0, 100.0),
+               seeds=(101, 102, 103), tuning_seeds=(1, 2))
+
+SCENARIOS: dict[str, Scenario] = {
+    "paper-table2": Scenario(
+        name="paper-table2",
+        description="Helix tracking, K*rand disturbance, ideal actuation (paper Table 2)",
+        default_gains="tuned", tuning_start="ideal-1khz", **_TABLE2),  # type: ignore[arg-type]
+    "paper-table2-thrusters": Scenario(
+        name="paper-table2-thrusters",
+        description="paper-table2 through 8-thruster allocation and T200 limits (no bar)",
+        actuation="thrusters", bar=False, **_TABLE2),  # type: ignore[arg-type]
+    "paper-strong": Scenario(
+        name="paper-strong",
+        description="Strong disturbance K = 100 from eta0 = [0.1, 1, 0, 0, 0, 0] (paper 3.4)",
+        duration=20.0, plant_dt=0.001, control_period=0.001,
+        eta0=(0.1, 1.0, 0.0, 0.0, 0.0, 0.0), K_values=(100.0,), seeds=(101, 102, 103),
+        tuning_seeds=(1, 2), bar=False, default_gains="tuned", tuning_start="ideal-1khz"),
+    "paper-longrun": Scenario(
+        name="paper-longrun",
+        description="100,000 s helix with the paper's long-run MDSMAC gains, K = 1 (paper 3.5)",
+        duration=100_000.0, plant_dt=0.01, control_period=0.05,
+        eta0=(0.0, 10.0, 0.0, 0.0, 0.0, 0.0), K_values=(1.0,), seeds=(101,),
+        tuning_seeds=(1,), controllers=("mdsmac",),
+        gains_override={"mdsmac": "paper-longrun"}, bar=False, monitor_every=2000),
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    """A scenario by name (ValueError listing the known ones)."""
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
+    return SCENARIOS[name]
+
+
+def build_loop(scenario: Scenario, controller: str, K: float, seed: int,
+               gains: Any = None, callback: Any = None) -> Any:
+    """The ``ClosedLoop`` of one case (plant, controller, helix, allocator if needed)."""
+    from rovpilot.control import make_controller
+    from rovpilot.sim.closed_loop import ClosedLoop
+    from rovpilot.vehicle.disturbance import DisturbanceConfig
+    from rovpilot.vehicle.loader import load_preset
+    from rovpilot.vehicle.model import VehicleModel
+    from rovpilot.vehicle.plant import Plant
+
+    params = load_preset(scenario.vehicle)
+    model = VehicleModel(params)
+    plant = Plant(params, scenario.plant_dt, actuation=scenario.actuation,
+                  disturbance=DisturbanceConfig.paper(K), seed=seed)
+    preset = scenario.gains_override.get(controller, gains)
+    ctrl = make_controller(controller, model, preset)
+    allocator = None
+    if scenario.actuation == "thrusters":
+        from rovpilot.vehicle.allocation import Allocator
+
+        allocator = Allocator.from_params(params)
+    return ClosedLoop(plant, ctrl, Helix(), allocator=allocator, callback=callback,
+                      control_period=scenario.control_period,
+                      monitor_every=scenario.monitor_every)
+
+
+def run_case(scenario_name: str, controller: str, K: float, seed: int,
+             gains: Any = None, duration: float | None = None) -> dict[str, Any]:
+    """Run one case; the result summary plus its identifiers. ``gains``: preset name,
+    path or mapping (None: the default preset); ``duration`` overrides the scenario's."""
+    scenario = get_scenario(scenario_name)
+    loop = build_loop(scenario, controller, K, seed, gains)
+    result = loop.run(scenario.duration if duration is None else duration,
+                      eta0=np.asarray(scenario.eta0))
+    out = {"scenario": scenario.name, "controller": controller, "K": K, "seed": seed}
+    out.update(result.summary())
+    if scenario.monitor_every:
+        out["final_state"] = result.final_state
+    return out
+
+
+def aggregate(cases: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Mean over seeds per (controller, K) of the metrics; max over seeds of the max
+    errors and the worst divergence flag."""
+    groups: dict[tuple[str, float], list[dict[str, Any]]] = {}
+    for c in cases:
+        groups.setdefault((c["controller"], c["K"]), []).append(c)
+    out = []
+    for (ctrl, K), items in groups.items():
+        def mean(key: str, items: list[dict[str, Any]] = items) -> list[float]:
+            return [float(v) for v in np.mean([i[key] for i in items], axis=0)]
+
+        def worst(key: str, items: list[dict[str, Any]] = items) -> list[float]:
+            return [float(v) for v in np.max([i[key] for i in items], axis=0)]
+
+        out.append({
+            "controller": ctrl, "K": K, "seeds": sorted(i["seed"] for i in items),
+            "mse": mean("mse"), "mae": mean("mae"),
+            "max_angle_error_deg": worst("max_angle_error_deg"),
+            "max_abs_error": worst("max_abs_error"),
+            "rms_force": float(np.mean([i["rms_force"] for i in items])),
+            "rms_moment": float(np.mean([i["rms_moment"] for i in items])),
+            "saturation_time": float(np.mean([i["saturation_time"] for i in items])),
+            "diverged": any(i["diverged"] for i in items),
+        })
+    return out

@@ -1,0 +1,208 @@
+"""``rovpilot analyze``: metrics against hand-computed values on synthetic logs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rovpilot.analysis.run import AnalysisError, analyze_run, checkpoint_offsets
+from rovpilot.cli import main
+from rovpilot.record import Recorder
+from rovpilot.record import messages as m
+from rovpilot.record import topics as tp
+from rovpilot.record.synthetic import write_synthetic_run
+
+MS = 1_000_000
+
+
+def test_constant_offset_gives_known_mse_mae(tmp_path: Path) -> None:
+    path = tmp_path / "offset.mcap"
+    write_synthetic_run(path, 0.05, offset=(0.1, -0.2, 0.05))
+    r, _ = analyze_run([path])
+    np.testing.assert_allclose(r["mse"], [0.01, 0.04, 0.0025], rtol=1e-9)
+    np.testing.assert_allclose(r["mae"], [0.1, 0.2, 0.05], rtol=1e-9)
+    np.testing.assert_allclose(r["max_deviation"], [0.1, 0.2, 0.05], rtol=1e-9)
+    assert r["actual_topic"] == tp.TRUTH and r["samples"] == 9001
+    # path along +-x: along-track error is the x offset, cross-track the y-z distance
+    np.testing.assert_allclose(r["along_track"]["rms"], 0.1, rtol=1e-9)
+    np.testing.assert_allclose(r["cross_track"]["rms"], np.hypot(0.2, 0.05), rtol=1e-9)
+
+
+def test_ramp_gives_known_checkpoint_maxima(tmp_path: Path) -> None:
+    path = tmp_path / "ramp.mcap"
+    write_synthetic_run(path, 0.1, ramp=(0.0, 1e-3, -2e-3))  # 360 s run
+    r, _ = analyze_run([path])
+    hours = [c["hour"] for c in r["checkpoints"]]
+    # a 0.1 h run: the default hours 1..24 scaled to the same fractions of 360 s
+    np.testing.assert_allclose(hours, np.array([1, 3, 6, 12, 18, 24]) * 0.1 / 24)
+    for c in r["checkpoints"]:
+        t = c["hour"] * 3600
+        np.testing.assert_allclose(c["max_deviation"], [0.0, 1e-3 * t, 2e-3 * t], atol=1e-12)
+        assert c["reached"]
+    # explicit checkpoints beyond the run are flagged
+    r2, _ = analyze_run([path], checkpoint_hours=[0.05, 1.0])
+    assert [c["reached"] for c in r2["checkpoints"]] == [True, False]
+    np.testing.assert_allclose(r2["checkpoints"][0]["max_deviation"][1], 0.18, rtol=1e-9)
+
+
+def test_checkpoint_offsets_full_day_uses_absolute_hours() -> None:
+    assert checkpoint_offsets(86400.0, None) == [h * 3600.0 for h in (1, 3, 6, 12, 18, 24)]
+    assert checkpoint_offsets(100000.0, None)[-1] == 86400.0
+    assert checkpoint_offsets(2400.0, None)[0] == pytest.approx(100.0)
+
+
+def test_speed_error_on_cruise(tmp_path: Path) -> None:
+    path = tmp_path / "slow.mcap"
+    write_synthetic_run(path, 0.05, speed=0.5, speed_scale=0.96)
+    r, _ = analyze_run([path])
+    (row,) = r["speed"]
+    assert row["kind"] == "line" and row["v_set"] == 0.5
+    np.testing.assert_allclose(row["v_mean"], 0.48, rtol=1e-9)
+    np.testing.assert_allclose(row["speed_error"], 0.04, rtol=1e-9)
+    assert row["segments"] == len(r["speed_segments"]) > 1
+
+
+def _loop_log(directory: Path) -> Path:
+    """A log as a closed loop would write it, through the Recorder."""
+    with Recorder(directory) as rec:
+        for i in range(1000):
+            t_ns = i * 20 * MS
+            t = t_ns * 1e-9
+            ref = [0.1 * t, 0.0, 1.0, 0.0, 0.0, 0.0]
+            truth = [0.1 * t - 0.01, 0.0, 1.0, 0.0, 0.0, 0.02]
+            est = [0.1 * t - 0.03, 0.0, 1.0, 0.0, 0.0, 0.02]
+            rec.write(tp.REFERENCE, t_ns, m.Reference(t, ref, [0.1, 0, 0, 0, 0, 0], [0.0] * 6, 0))
+            rec.write(tp.TRUTH, t_ns, m.State(t, truth, [0.1, 0, 0, 0, 0, 0]))
+            rec.write(tp.ESTIMATE, t_ns, m.State(t, est, [0.1, 0, 0, 0, 0, 0]))
+            sat = [i % 4 == 0] + [False] * 7
+            rec.write(tp.CONTROL_INTERNAL, t_ns,
+                      m.ControllerState(t, "mdsmac", s=[0.01] * 6, saturated=sat))
+            rec.write(tp.THRUSTER_COMMAND, t_ns,
+                      m.Thrusters(t, [0.0] * 8, [1500.0 + i % 7] * 8, sat))
+            rec.write(tp.TIMING, t_ns, m.LoopTiming(t, 0.02, 0.001, 0.004, 0.002))
+            if i in (100, 900):
+                rec.write(tp.EVENTS, t_ns, m.Event(t, "failsafe", "depth sensor timeout"))
+        rec.write(tp.EVENTS, 999 * 20 * MS, m.Event(19.98, "mission_end"))
+    return directory
+
+
+def test_full_loop_log(tmp_path: Path) -> None:
+    r, series = analyze_run([_loop_log(tmp_path)], keep_series=True)
+    np.testing.assert_allclose(r["mae"], [0.01, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(r["mae_angles"], [0.0, 0.0, 0.02], atol=1e-12)
+    np.testing.assert_allclose(r["max_angle_error_deg"], np.degrees(0.02))
+    assert r["saturation"]["fraction"] == pytest.approx(0.25)
+    assert r["saturation"]["source"] == "/control/internal.saturated"
+    assert r["events"]["counts"] == {"failsafe": 2, "mission_end": 1}
+    assert [e["t"] for e in r["events"]["failsafe"]] == pytest.approx([2.0, 18.0])
+    assert r["timing"]["compute"]["mean"] == pytest.approx(0.002)
+    assert r["timing"]["compute"]["p99"] == pytest.approx(0.002, rel=0.03)
+    np.testing.assert_allclose(r["estimate_error"]["mae"][:3], [0.02, 0.0, 0.0], atol=1e-12)
+    # no /mission/segments: cruise is where the reference speed is constant; the body
+    # velocity 0.1 m/s at yaw 0.02 rad projects to 0.1 cos(0.02) along the path
+    assert r["speed"][0]["v_set"] == pytest.approx(0.1)
+    assert r["speed"][0]["speed_error"] == pytest.approx(1 - np.cos(0.02), rel=1e-9)
+    assert series.tracking["e"].shape[1] == 6 and "pwm" in series.thrusters
+    from rovpilot.analysis.plots import write_plots
+
+    written = write_plots(series, r, tmp_path / "plots")
+    assert sorted(p.name for p in written) == ["error.png", "internals.png", "path.png",
+                                               "pwm.png", "speed.png"]
+    assert all(p.stat().st_size > 10_000 for p in written)
+
+
+def test_estimate_only_log_says_so(tmp_path: Path) -> None:
+    with Recorder(tmp_path) as rec:
+        for i in range(100):
+            t_ns = i * 20 * MS
+            rec.write(tp.REFERENCE, t_ns, m.Reference(i * 0.02, [1.0] * 6, [0.0] * 6, [0.0] * 6))
+            rec.write(tp.ESTIMATE, t_ns, m.State(i * 0.02, [0.9] + [1.0] * 5, [0.0] * 6))
+    r, _ = analyze_run([tmp_path])
+    assert r["actual_topic"] == tp.ESTIMATE and r["estimate_error"] is None
+    np.testing.assert_allclose(r["mse"], [0.01, 0.0, 0.0], atol=1e-12)
+
+
+def test_rolled_and_truncated_run(tmp_path: Path) -> None:
+    """Rolled parts are one run; a cut last part is recovered and reported."""
+    with Recorder(tmp_path, roll_period_s=5.0, chunk_size=2048) as rec:
+        for i in range(1000):
+            t_ns = i * 20 * MS
+            rec.write(tp.REFERENCE, t_ns, m.Reference(i * 0.02, [0.0] * 6, [0.0] * 6, [0.0] * 6))
+            rec.write(tp.TRUTH, t_ns, m.State(i * 0.02, [0.1] * 3 + [0.0] * 3, [0.0] * 6))
+    assert len(rec.paths) == 4
+    last = rec.paths[-1]
+    last.write_bytes(last.read_bytes()[: last.stat().st_size // 2])
+    r, _ = analyze_run([tmp_path])
+    assert 750 < r["samples"] < 1000
+    assert r["recovered"] and r["recovered"][0]["path"] == str(last)
+    np.testing.assert_allclose(r["mae"], [0.1, 0.1, 0.1], rtol=1e-9)
+
+
+def test_missing_reference_is_named(tmp_path: Path) -> None:
+    with Recorder(tmp_path) as rec:
+        rec.write(tp.TRUTH, 0, m.State(0.0, [0.0] * 6, [0.0] * 6))
+    with pytest.raises(AnalysisError, match="/reference/state"):
+        analyze_run([tmp_path])
+
+
+def test_cli_json_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "run.mcap"
+    write_synthetic_run(path, 0.02, offset=(0.1, 0.1, 0.1))
+    plots = tmp_path / "plots"
+    assert main(["analyze", str(path), "--json", "--no-progress", "--plot", str(plots)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"checkpoints", "mse", "mae"} <= set(out)
+    assert len(out["checkpoints"][0]["max_deviation"]) == 3
+    assert sorted(p.name for p in plots.iterdir()) == ["error.png", "path.png", "speed.png"]
+    assert main(["analyze", str(tmp_path / "nothing.mcap"), "--no-progress"]) == 1
+
+
+def test_cli_table_subprocess(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    write_synthetic_run(path, 0.01, offset=(0.1, 0.0, 0.0))
+    proc = subprocess.run([sys.executable, "-m", "rovpilot", "analyze", str(path)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert "MSE (m^2)" in proc.stdout and "0.0100" in proc.stdout
+    assert "analyze" in proc.stderr  # the progress bar went to stderr
+
+
+def test_corrupted_chunk_is_a_named_error(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    from mcap.reader import make_reader
+
+    path = tmp_path / "run.mcap"
+    write_synthetic_run(path, 0.05, chunk_size=16384)
+    with open(path, "rb") as f:
+        chunk = make_reader(f).get_summary().chunk_indexes[2]
+    data = bytearray(path.read_bytes())
+    data[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    assert main(["analyze", str(path), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert str(path) in err and f"chunk at byte {chunk.chunk_start_offset}" in err
+
+
+def test_parallel_producers_files_interleave(tmp_path: Path) -> None:
+    """The daemon's log and firmware_sim's truth log, each rolled, analyse as one run."""
+    from rovpilot.record import LogReader
+
+    daemon = Recorder(tmp_path, prefix="daemon", roll_period_s=5.0)
+    truth = Recorder(tmp_path, prefix="truth", roll_period_s=5.0)
+    for i in range(1000):
+        t_ns = i * 20 * MS
+        daemon.write(tp.REFERENCE, t_ns, m.Reference(i * 0.02, [0.0] * 6, [0.0] * 6, [0.0] * 6))
+        truth.write(tp.TRUTH, t_ns, m.State(i * 0.02, [0.0, 0.3] + [0.0] * 4, [0.0] * 6))
+    daemon.close()
+    truth.close()
+    order = [p.name for p in LogReader(tmp_path).paths]
+    assert order[:4] == ["daemon_0000.mcap", "truth_0000.mcap", "daemon_0001.mcap",
+                         "truth_0001.mcap"]
+    r, _ = analyze_run([tmp_path])
+    assert r["samples"] == 1000
+    np.testing.assert_allclose(r["mae"], [0.0, 0.3, 0.0], atol=1e-12)

@@ -1,0 +1,218 @@
+"""firmware_sim's pieces without processes: parameters, RC overrides and outputs, stream
+scheduling, world files, the autopilot logic and the simulated vehicle."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from firmware_sim.autopilot import Autopilot
+from firmware_sim.cli import add_arguments, options_from_args
+from firmware_sim.params import PARAM_INT8, ParameterStore, coerce, default_specs
+from firmware_sim.rc import RcInput, servo_outputs
+from firmware_sim.streams import ATTITUDE, HEARTBEAT, StreamSchedule, group_members
+from firmware_sim.vehicle_sim import VehicleSim, thrust_from_pulses
+from firmware_sim.world import WorldConfig, loads_world
+from rovpilot.exceptions import ConfigError
+from rovpilot.vehicle.loader import load_preset
+from rovpilot.world import Tank
+
+
+def test_parameters_aliases_types_and_bad_values():
+    p = ParameterStore(default_specs())
+    assert p.get("SYSID_MYGCS") == p.get("MAV_GCS_SYSID") == 255
+    assert p.set("SYSID_MYGCS", 42.0) and p.get("MAV_GCS_SYSID") == 42
+    assert p.set("FS_GCS_ENABLE", 300.0) and p.get("FS_GCS_ENABLE") == 127  # int8 clip
+    assert coerce(2.6, PARAM_INT8) == 3.0
+    assert not p.set("NOPE", 1.0)
+    assert not p.set("FS_GCS_TIMEOUT", math.nan) and p.get("FS_GCS_TIMEOUT") == 5.0
+    assert p.name_at(p.index("SERVO3_FUNCTION")) == "SERVO3_FUNCTION"
+    assert p.name_at(len(p)) is None
+    assert [p.get_int(f"SERVO{n}_FUNCTION") for n in (1, 8, 9)] == [33, 40, 0]
+
+
+def test_override_values_ignore_release_and_expiry():
+    rc = RcInput()
+    rc.apply_override([1500] * 8 + [1600] * 8, now=0.0, override_time=3.0)
+    assert rc.values() == [1500] * 8 + [1600] * 8
+    # 1-8: 65535 ignores, 0 releases; 9-16: 0 and 65535 ignore, 65534 releases
+    rc.apply_override([65535, 0] + [65535] * 6 + [0, 65535, 65534] + [0] * 5, 1.0, 3.0)
+    assert rc.values()[:3] == [1500, 0, 1500]
+    assert rc.values()[8:11] == [1600, 1600, 0]
+    rc.apply_override([65535] * 8 + [1700] + [0] * 7, 2.0, 3.0)
+    rc.expire(3.0, 3.0)
+    assert rc.channel(9) == 1700 and rc.channel(12) == 1600
+    rc.expire(3.01, 3.0)  # channels last set at t = 0 expire, the one set at 2 s holds
+    assert rc.channel(12) == 0 and rc.channel(1) == 0 and rc.channel(9) == 1700
+    rc.expire(5.01, 3.0)
+    assert rc.channel(9) == 0
+    forever = RcInput()
+    forever.apply_override([1400] * 16, 0.0, -1.0)
+    forever.expire(1e6, -1.0)
+    assert forever.channel(16) == 1400
+    assert RcInput().apply_override([1400] * 16, 0.0, 0.0) == 0  # 0 disables overrides
+    assert len(mavlink.MAVLink_rc_channels_override_message.fieldnames) == 20
+
+
+def test_servo_functions_passthrough_motor_and_disabled():
+    rc = RcInput()
+    rc.apply_override([1100] + [65535] * 7 + [1200 + 10 * i for i in range(8)], 0.0, 3.0)
+    functions = [59, 60, 61, 62, 63, 64, 65, 66, 33, 51, 0, 0, 0, 0, 0, 0]
+    out = servo_outputs(functions, rc)
+    assert out[:8] == [1200 + 10 * i for i in range(8)]
+    assert out[8] == 1500  # Motor1: neutral (no mixer modelled)
+    assert out[9] == 1100  # RCIN1
+    assert out[10:] == [0] * 6
+
+
+def test_stream_schedule_keeps_mean_rates_in_sim_time():
+    s = StreamSchedule(frozenset({ATTITUDE, HEARTBEAT}))
+    s.set_interval(ATTITUDE, 1 / 30.0, 0.0)
+    ticks = [k * 0.02 for k in range(501)]  # 10 s at 50 Hz
+    counts = {ATTITUDE: 0, HEARTBEAT: 0}
+    for t in ticks:
+        for m in s.due_messages(t, 0.02):
+            counts[m] += 1
+    assert counts[ATTITUDE] == pytest.approx(300, abs=2)
+    assert counts[HEARTBEAT] == pytest.approx(10, abs=1)
+    s.set_interval(ATTITUDE, 0.001, 10.0)  # faster than the loop: once per tick
+    assert sum(ATTITUDE in s.due_messages(10.0 + k * 0.02, 0.02) for k in range(50)) == 50
+    s.set_interval(ATTITUDE, None, 11.0)
+    assert ATTITUDE not in s.due_messages(12.0, 0.02)
+    assert not s.set_interval(999, 1.0, 0.0)
+    assert 30 in group_members(10) and len(group_members(0)) > 10
+
+
+def test_world_file_full_and_errors():
+    w = loads_world("""
+        [tank]
+        length = 30.0
+        width = 10.0
+        depth = 5.0
+        [start]
+        position = [5.0, 5.0, 1.0]
+        attitude_deg = [0, 0, 90]
+        [disturbance]
+        mode = "gaussian"
+        sigma = [1, 1, 1, 0.1, 0.1, 0.1]
+        current_ned = [0.1, 0.0, 0.0]
+        [perturbation]
+        mass = 0.1
+        [sensors.dvl]
+        velocity_noise = 0.02
+        [sensors.rangefinder]
+        enabled = true
+        max_range = 20.0
+        [physics]
+        rate_hz = 400
+    """, "w.toml")
+    assert w.tank == Tank("custom", 30.0, 10.0, 5.0)
+    assert w.start_eta()[5] == pytest.approx(math.pi / 2)
+    assert w.disturbance.mode == "gaussian" and w.disturbance.current_ned == (0.1, 0.0, 0.0)
+    assert w.perturbation.mass == 0.1 and w.dvl.velocity_noise == 0.02
+    assert w.rangefinder.max_range == 20.0 and w.substeps == 8
+    assert loads_world('[tank]\nname = "pool"').tank.name == "pool"
+    assert loads_world("[sensors.dvl]\nenabled = false").dvl is None
+    bad = {
+        "[tank]\nname = 'lake'": "tank.name",
+        "[tank]\nlength = 3.0": "tank.width",
+        "[start]\nposition = [1000.0, 1.0, 1.0]": "start.position",
+        "[sensors.imu]\naccel_noise = -1.0": "sensors.imu",
+        "[sensors.imu]\nno_such = 1": "sensors.imu.no_such",
+        "[physics]\nrate_hz = 130": "physics.rate_hz",
+        "[disturbance]\nmode = 'storm'": "disturbance",
+        "wind = 3": "wind",
+        "[tank": "<toml>",
+    }
+    for text, field in bad.items():
+        with pytest.raises(ConfigError) as err:
+            loads_world(text, "bad.toml")
+        assert err.value.field == field and err.value.source == "bad.toml"
+
+
+class _Outbox:
+    def __init__(self) -> None:
+        self.msgs: list = []
+
+    def __call__(self, msg) -> None:
+        self.msgs.append(msg)
+
+    def types(self) -> list[str]:
+        return [m.get_type() for m in self.msgs]
+
+
+def _gcs(msg, sysid: int = 255):
+    """Decode ``msg`` as if it came from ``sysid`` (sets the header fields)."""
+    mav = mavlink.MAVLink(None, sysid, 190)
+    return mavlink.MAVLink(None, 1, 1).parse_buffer(msg.pack(mav))[0]
+
+
+def test_autopilot_gcs_failsafe_and_override_traffic():
+    params = ParameterStore(default_specs())
+    out = _Outbox()
+    ap = Autopilot(params, out, lambda msg_id, send: False, has_position=False)
+    ap.set_armed(True)
+    ap.update(100.0)
+    assert ap.armed  # never heard from a GCS: no failsafe
+    override = mavlink.MAVLink_rc_channels_override_message(1, 1, *([65535] * 8),
+                                                            *([1500] * 8), 0, 0)
+    ap.handle(_gcs(override), 0.0, out, None)
+    ap.handle(_gcs(override, sysid=9), 4.5, out, None)  # wrong sysid: no traffic
+    ap.update(4.9)
+    assert ap.armed and ap.counters.overrides_ignored == 1
+    ap.update(5.0)
+    assert not ap.armed and ap.gcs_failsafe
+    assert any(getattr(m, "text", "") == "GCS Failsafe" for m in out.msgs)
+    ap.handle(_gcs(override), 6.0, out, None)
+    ap.update(6.0)
+    assert not ap.gcs_failsafe
+
+
+@pytest.mark.parametrize(("action", "mode"), [(3, 2), (4, 9)])
+def test_autopilot_failsafe_hold_and_surface(action, mode):
+    params = ParameterStore(default_specs())
+    params.set("FS_GCS_ENABLE", action)
+    ap = Autopilot(params, _Outbox(), lambda msg_id, send: False, has_position=False)
+    ap.set_armed(True)
+    ap.handle(_gcs(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)), 0.0, _Outbox(), None)
+    ap.update(6.0)
+    assert ap.armed and ap.mode == mode
+
+
+def test_vehicle_sim_walls_surface_pulses_and_battery_sag():
+    params = load_preset("paper-rov")
+    assert thrust_from_pulses(np.array([0.0, 1500.0, 1900.0]), 16.0).tolist()[:2] == [0.0, 0.0]
+    world = WorldConfig(tank=Tank("box", 4.0, 4.0, 3.0), start_position=(2.0, 2.0, 1.5))
+    sim = VehicleSim(params, world, seed=1)
+    surge = [1900, 1900, 1900, 1900, 1500, 1500, 1500, 1500]
+    events = []
+    for _ in range(250):  # 5 s full ahead into the x = length wall
+        events += sim.tick(surge)
+    assert [e.face for e in events] == ["wall x=length"]  # one event per contact
+    assert sim.eta[0] == pytest.approx(4.0 - 0.55)
+    assert abs(sim.nu[0]) < 1e-9
+    assert sim.battery.voltage < 16.0 - 0.3  # sag under ~25 A
+    assert sim.plant.voltage == pytest.approx(sim.battery.voltage, abs=0.05)
+    for _ in range(1500):  # no thrust: positively buoyant, floats up, no event
+        events += sim.tick([0] * 8)
+    assert sim.eta[2] == pytest.approx(0.0, abs=1e-9)
+    assert {e.face for e in events} == {"wall x=length"}  # rocking back on it; surface: none
+    assert sim.pressure().pressure == pytest.approx(101325.0, abs=100.0)
+
+
+def test_cli_options_are_validated():
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    opts = options_from_args(parser.parse_args(["--signing-key", "ab" * 32, "--lockstep"]))
+    assert opts.signing_key == bytes([0xAB]) * 32 and opts.lockstep
+    assert opts.endpoints == ["tcpin:127.0.0.1:5760"]
+    for argv, text in ((["--signing-key", "abc"], "signing-key"),
+                       (["--signing-key", "ab" * 16], "32 bytes"),
+                       (["--speedup", "0"], "speedup"),
+                       (["--sysid", "0"], "sysid")):
+        with pytest.raises(ValueError, match=text):
+            options_from_args(parser.parse_args(argv))

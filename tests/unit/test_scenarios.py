@@ -1,0 +1,110 @@
+"""Named scenarios, aggregation, the bar, and the compare / tune command lines."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from rovpilot.cli import main
+from rovpilot.sim import report
+from rovpilot.sim.scenarios import SCENARIOS, aggregate, get_scenario, run_case
+from rovpilot.sim.tuning import candidate_gains, dimension, objective
+
+
+def test_scenarios_match_experiments_md() -> None:
+    t2 = get_scenario("paper-table2")
+    assert t2.duration == 20.0 and t2.plant_dt == 0.001 and t2.actuation == "ideal"
+    assert t2.eta0 == (0.0, 10.0, 0.0, 0.0, 0.0, 0.0) and t2.K_values == (1.0, 10.0, 100.0)
+    assert not set(t2.seeds) & set(t2.tuning_seeds)  # held-out seeds
+    assert get_scenario("paper-strong").eta0[:2] == (0.1, 1.0)
+    assert get_scenario("paper-table2-thrusters").actuation == "thrusters"
+    lr = get_scenario("paper-longrun")
+    assert lr.duration == 100_000.0 and lr.gains_override["mdsmac"] == "paper-longrun"
+    with pytest.raises(ValueError, match="known"):
+        get_scenario("nope")
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_every_scenario_runs_briefly(name: str) -> None:
+    out = run_case(name, "mdsmac", get_scenario(name).K_values[-1], 9, "default", 0.2)
+    assert out["scenario"] == name and not out["diverged"]
+    assert len(out["mse"]) == 3 and all(math.isfinite(v) for v in out["mse"])
+
+
+def test_aggregate_and_bar() -> None:
+    def case(ctrl: str, seed: int, scale: float) -> dict:
+        return {"controller": ctrl, "K": 10.0, "seed": seed, "mse": [scale] * 3,
+                "mae": [scale] * 3, "max_angle_error_deg": [0.1 * scale] * 3,
+                "max_abs_error": [scale] * 6, "rms_force": 1.0, "rms_moment": 1.0,
+                "saturation_time": 0.0, "diverged": False}
+
+    cases = [case("mdsmac", 1, 0.001), case("mdsmac", 2, 0.003), case("atsmc", 1, 0.1),
+             case("ntsmc", 1, 1.0)]
+    results = aggregate(cases)
+    md = next(r for r in results if r["controller"] == "mdsmac")
+    assert md["mse"] == pytest.approx([0.002] * 3) and md["seeds"] == [1, 2]
+    checks = report.check_bar(results)
+    assert checks and all(c.passed for c in checks), report.bar_text(checks)
+    worse = aggregate([case("mdsmac", 1, 0.5), case("atsmc", 1, 0.1), case("ntsmc", 1, 1.0)])
+    failed = [c.claim for c in report.check_bar(worse) if not c.passed]
+    assert "K=10: MDSMAC lowest MSE x" in failed
+    assert "K=10: MDSMAC MSE at or below the paper's (0.205, 0.063, 0.008)" in failed
+    assert "paper mdsmac" in report.text_table(results)
+    assert report.markdown_table(results).count("| mdsmac |") == 1
+
+
+def test_tuning_space_and_objective() -> None:
+    import numpy as np
+
+    from rovpilot.control.gains import load_gains
+
+    base = load_gains("mdsmac", "ideal-1khz")
+    theta = np.zeros(dimension("mdsmac"))
+    theta[4] = 1.0  # k1, translational group: x10
+    g = candidate_gains("mdsmac", base, theta)
+    assert g["k1"][0] == pytest.approx(10 * base["k1"][0])
+    assert g["k1"][3] == pytest.approx(base["k1"][3])
+    assert g["k1_max"][0] == pytest.approx(10 * base["k1_max"][0])  # linked bound follows
+    ok = {"diverged": False, "rms_force": 10.0, "rms_moment": 1.0, "mse": [1e-4] * 3,
+          "mae": [1e-2] * 3, "max_angle_error_deg": [0.1, 0.0, 0.0]}
+    assert objective([ok]) == pytest.approx(math.log10(3e-4) + math.log10(3e-2) - 1.0)
+    assert objective([{**ok, "rms_force": 1e4}]) == math.inf
+    assert objective([{**ok, "diverged": True}]) == math.inf
+
+
+def test_compare_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["compare", "paper-table2", "--json", "--duration", "0.3", "--seeds", "5",
+                 "--controllers", "mdsmac", "pid", "--K", "1", "10", "--workers", "2",
+                 "--no-progress"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scenario"] == "paper-table2" and out["seeds"] == [5]
+    assert len(out["results"]) == 4
+    for r in out["results"]:
+        assert {"controller", "K", "mse", "mae", "max_angle_error_deg"} <= set(r)
+        assert len(r["mse"]) == 3 and len(r["mae"]) == 3
+    assert isinstance(out["bar"], list) and out["bar"]
+
+
+def test_compare_cli_text_and_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compare", "paper-strong", "--duration", "0.2", "--seeds", "3",
+                 "--controllers", "smc", "--workers", "1", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "K = 100" in text and "smc" in text
+    assert main(["compare", "no-such-scenario"]) == 2
+    assert main(["compare", "paper-table2", "--controllers", "lqr"]) == 2
+
+
+def test_tune_cli_writes_a_loadable_preset(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from rovpilot.control.gains import load_gains
+
+    out = tmp_path / "t.toml"
+    assert main(["tune", "--budget", "3", "--batch", "2", "--duration", "0.2",
+                 "--controllers", "pid", "smc", "--output", str(out), "--workers", "2",
+                 "--no-progress"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    gains = load_gains("pid", out)
+    assert gains["omega_n"].shape == (6,)
+    assert "[tuning]" in out.read_text(encoding="utf-8")

@@ -301,6 +301,35 @@ class TimingAccumulator:
         return out or None
 
 
+class ExtremesAccumulator:
+    """Per numeric field of one topic: min, max (over all samples and components) and the
+    last value - e.g. whether adaptive gains stayed bounded."""
+
+    def __init__(self, topic: str, skip: Sequence[str] = ("t",)) -> None:
+        self.topic = topic
+        self.skip = set(skip)
+        self.lo: dict[str, float] = {}
+        self.hi: dict[str, float] = {}
+        self.last: dict[str, list[float]] = {}
+
+    def add(self, batch: TopicArrays) -> None:
+        if batch.topic != self.topic or not len(batch):
+            return
+        for name, v in batch.fields.items():
+            if name in self.skip or not np.isfinite(v).any():
+                continue
+            lo, hi = float(np.nanmin(v)), float(np.nanmax(v))
+            self.lo[name] = min(lo, self.lo.get(name, lo))
+            self.hi[name] = max(hi, self.hi.get(name, hi))
+            self.last[name] = np.atleast_1d(v[-1]).tolist()
+
+    def result(self) -> dict[str, Any] | None:
+        if not self.lo:
+            return None
+        return {k: {"min": self.lo[k], "max": self.hi[k], "final": self.last[k]}
+                for k in sorted(self.lo)}
+
+
 class Decimator:
     """Keeps every ``stride``-th sample of a stream (for plots), bounded by design."""
 

@@ -20,6 +20,7 @@ from rovpilot.analysis.metrics import (
     CheckpointMax,
     Decimator,
     ErrorStats,
+    ExtremesAccumulator,
     FlagFraction,
     SpeedAccumulator,
     TimingAccumulator,
@@ -33,6 +34,7 @@ from rovpilot.record.reader import FloatArray, LogReader
 
 DEFAULT_CHECKPOINT_HOURS: tuple[float, ...] = (1.0, 3.0, 6.0, 12.0, 18.0, 24.0)
 PLOT_POINTS = 20000
+PLOTTED_INTERNALS = ("s", "lambda_d", "K1", "K2", "h", "tau_d_hat")
 
 
 class AnalysisError(ValueError):
@@ -67,10 +69,9 @@ def analyze_run(
     """All metrics of the run in ``paths``; returns (JSON-ready result, plot series)."""
     reader = LogReader(paths)
     counts = reader.message_counts()
-    available = set(counts)
-    for s in reader.summaries():
-        if s is None:  # without a summary we do not know; the pass will tell
-            available |= {tp.TRUTH, tp.ESTIMATE, tp.REFERENCE}
+    wanted = [tp.REFERENCE, tp.TRUTH, tp.ESTIMATE, tp.CONTROL_INTERNAL, tp.THRUSTER_COMMAND,
+              tp.TIMING]
+    available = reader.present(wanted)
     names = ", ".join(str(p) for p in reader.paths)
     actual = tp.TRUTH if tp.TRUTH in available else tp.ESTIMATE
     if tp.REFERENCE not in available:
@@ -84,18 +85,12 @@ def analyze_run(
     events = _events(reader)
     offsets = checkpoint_offsets(end_s - start_s, checkpoint_hours)
 
-    track_topics = [tp.REFERENCE, actual]
-    est_vs_truth = actual == tp.TRUTH and tp.ESTIMATE in counts
-    wanted = [tp.REFERENCE, tp.TRUTH, tp.ESTIMATE, tp.CONTROL_INTERNAL, tp.THRUSTER_COMMAND,
-              tp.TIMING]
-    wanted = [t for t in wanted if t in available and (t in track_topics or t in counts)]
-    if tp.ESTIMATE in wanted and not est_vs_truth and actual != tp.ESTIMATE:
-        wanted.remove(tp.ESTIMATE)
+    est_vs_truth = actual == tp.TRUTH and tp.ESTIMATE in available
+    wanted = [t for t in wanted if t in available]
     ref_fields = ["eta", "eta_dot", "segment"] + ([] if segments else ["eta_ddot"])
     fields = {
         tp.REFERENCE: ref_fields,  # eta_ddot only finds cruise without /mission/segments
         tp.TRUTH: ["eta", "nu"], tp.ESTIMATE: ["eta", "nu"],
-        tp.CONTROL_INTERNAL: ["saturated", "s", "K1", "K2", "lambda_d", "tau_d_hat"],
         tp.THRUSTER_COMMAND: ["saturated", "pwm"],
         tp.TIMING: list(TimingAccumulator.FIELDS),
     }
@@ -110,6 +105,7 @@ def analyze_run(
     sat_internal = FlagFraction(tp.CONTROL_INTERNAL, "saturated")
     sat_thrusters = FlagFraction(tp.THRUSTER_COMMAND, "saturated")
     timing = TimingAccumulator(tp.TIMING)
+    internals = ExtremesAccumulator(tp.CONTROL_INTERNAL, skip=("t", "saturated"))
     n_act = counts.get(actual, 0)
     series = Series(checkpoint_times=[start_s + o for o in offsets],
                     segments=list(segments.segments) if segments else [])
@@ -148,9 +144,10 @@ def analyze_run(
             sat_internal.add(batch)
             sat_thrusters.add(batch)
             timing.add(batch)
+            internals.add(batch)
             if keep_series and batch.topic == tp.CONTROL_INTERNAL and len(batch):
                 dec_internal.add(t=batch.t, **{k: v for k, v in batch.fields.items()
-                                             if k != "saturated"})
+                                             if k in PLOTTED_INTERNALS})
             if keep_series and batch.topic == tp.THRUSTER_COMMAND and "pwm" in batch.fields:
                 dec_thr.add(t=batch.t, pwm=batch.fields["pwm"])
     finally:
@@ -183,6 +180,7 @@ def analyze_run(
         "saturation": sat_internal.result() or sat_thrusters.result(),
         "events": events,
         "timing": timing.result(),
+        "controller_internals": internals.result(),
         "estimate_error": None,
     }
     if result["saturation"] is not None:

@@ -60,6 +60,12 @@ def format_table(r: dict[str, Any]) -> str:
         out.append("timing (ms):  " + "; ".join(
             f"{k} mean {1e3 * v['mean']:.3f} p99 {1e3 * v['p99']:.3f} max {1e3 * v['max']:.3f}"
             for k, v in r["timing"].items()))
+    internals = r.get("controller_internals")
+    if internals:
+        out.append("controller internals (min / max / final, over all components):")
+        for name, v in internals.items():
+            final = ", ".join(f"{x:.4g}" for x in v["final"][:6])
+            out.append(f"  {name:20s} {v['min']:>11.4g} {v['max']:>11.4g}   [{final}]")
     est = r["estimate_error"]
     if est:
         out.append("estimate vs truth MAE: " + " ".join(

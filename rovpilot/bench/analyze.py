@@ -13,14 +13,21 @@ import time
 from pathlib import Path
 from typing import Any
 
-#: Runs the CLI in a fresh interpreter and records its own peak RSS (a fork's getrusage of
-#: children would count the parent's pages).
+#: Runs the CLI in a fresh interpreter and writes its own peak RSS in kB: Linux's VmHWM
+#: (per address space, so it starts afresh at exec), else ru_maxrss (which on Linux carries
+#: over the forking parent's footprint).
 _CHILD = (
     "import resource, sys\n"
     "from rovpilot.cli import main\n"
     "rc = main(sys.argv[2:])\n"
+    "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+    "try:\n"
+    "    with open('/proc/self/status') as f:\n"
+    "        peak = next(int(l.split()[1]) for l in f if l.startswith('VmHWM:'))\n"
+    "except (OSError, StopIteration):\n"
+    "    pass\n"
     "with open(sys.argv[1], 'w') as f:\n"
-    "    f.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))\n"
+    "    f.write(str(peak))\n"
     "sys.exit(rc)\n"
 )
 

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import IO
 
 import numpy as np
 from numpy.typing import NDArray
 
+OP_CHANNEL = 0x04
 OP_CHUNK = 0x06
 OP_MESSAGE = 0x05
 OP_MESSAGE_INDEX = 0x07
@@ -175,3 +177,32 @@ def scan_time_span(stream: IO[bytes]) -> tuple[int, int] | None:
             hi = stop if hi is None else max(hi, stop)
         pos = end
     return None if lo is None or hi is None else (lo, hi)
+
+
+def scan_topics(stream: IO[bytes], candidates: Iterable[str]) -> set[str]:
+    """Which of ``candidates`` have a Channel record in the complete chunks of a file without
+    summary: each chunk is decompressed and searched for the length-prefixed topic string
+    (a C-level substring search; no record parsing)."""
+    wanted = {t: struct.pack("<I", len(t.encode())) + t.encode() for t in candidates}
+    found: set[str] = set()
+    stream.seek(0, 2)
+    size = stream.tell()
+    pos = 8
+    while pos + _RECORD_HEAD <= size and len(found) < len(wanted):
+        stream.seek(pos)
+        head = stream.read(_RECORD_HEAD)
+        (length,) = struct.unpack_from("<Q", head, 1)
+        end = pos + _RECORD_HEAD + length
+        if end > size:
+            break
+        if head[0] in (OP_CHUNK, OP_CHANNEL):
+            if head[0] == OP_CHANNEL:
+                body = stream.read(length)
+            else:
+                try:
+                    body = read_chunk(stream, ChunkRef(pos, end - pos, 0, 0, {}, 0, "", 0))
+                except ChunkError:
+                    break
+            found |= {t for t, pattern in wanted.items() if t not in found and pattern in body}
+        pos = end
+    return found

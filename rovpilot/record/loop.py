@@ -64,6 +64,14 @@ def segments_message(t_ns: int, mission: str, spans: Iterable[Any],
     ])
 
 
+def sample_path(trajectory: Any, max_poses: int = 2000) -> list[list[float]]:
+    """Up to ``max_poses`` reference poses (NED eta) evenly spaced in time over a
+    trajectory (an object with ``duration`` and ``sample(t)``), for /reference/path."""
+    duration = float(trajectory.duration)
+    n = max(2, min(int(max_poses), int(duration / 0.05) + 1))
+    return [list(map(float, trajectory.sample(duration * k / (n - 1)).eta)) for k in range(n)]
+
+
 class LoopRecorder:
     """Per-step recording of reference, estimate, truth, error, wrench, thrusters,
     controller internals and timing on the contract's topics."""

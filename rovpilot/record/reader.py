@@ -36,6 +36,7 @@ from rovpilot.record.chunks import (
     read_chunk,
     read_message_indexes,
     scan_time_span,
+    scan_topics,
 )
 from rovpilot.record.messages import type_for_schema
 
@@ -160,6 +161,28 @@ def _plan_columns(sample: Any, prefix: tuple[Any, ...] = (),
     return out
 
 
+def _plan_batch(rows: Sequence[Any]) -> list[_Column]:
+    """Columns of a batch: those of its first row, plus top-level fields that are null or
+    empty there but filled in a later row (planned from the first row that has them)."""
+    first = rows[0]
+    cols = _plan_columns(first)
+    if isinstance(first, msgspec.Struct):
+        names: Iterable[str] = first.__struct_fields__
+        get: Callable[[Any, str], Any] = getattr
+    elif isinstance(first, dict):
+        names, get = list(first), dict.get
+    else:
+        return cols
+    for name in names:
+        value = get(first, name)
+        if value is None or (isinstance(value, (list, tuple, dict)) and not value):
+            filled = next((r for r in rows if get(r, name)), None)
+            if filled is not None:
+                cols.extend(c for c in _plan_columns(filled)
+                            if c.name == name or c.name.startswith(name + "."))
+    return cols
+
+
 def _getter(path: tuple[Any, ...], via_dict: bool) -> Callable[[Any], Any]:
     if not via_dict:
         return operator.attrgetter(".".join(map(str, path)))
@@ -217,13 +240,16 @@ class _TopicDecoder:
         rows = self.decoder.decode(payload)
         if not rows:
             return {}
-        if self.columns is None:
-            cols = _plan_columns(rows[0])
-            if self.full_names is not None:
-                cols = [c for c in cols if any(
-                    c.name == w or c.name.startswith(w + ".") for w in self.full_names)]
-            self.columns = cols
+        # columns come from the first row of each batch (a field empty or null at first,
+        # such as a covariance, joins when it shows up; the store fills NaN before that)
+        known = {c.name for c in self.columns} if self.columns is not None else set()
+        self.columns = [*(self.columns or []), *(
+            c for c in _plan_batch(rows) if c.name not in known and self._wanted(c.name))]
         return {c.name: _column_values(rows, c) for c in self.columns}
+
+    def _wanted(self, name: str) -> bool:
+        return self.full_names is None or any(
+            name == w or name.startswith(w + ".") for w in self.full_names)
 
 
 def _restricted_struct(cls: type[msgspec.Struct], wanted: Sequence[str] | None) -> Any:
@@ -345,6 +371,20 @@ class LogReader:
                 if ch is not None:
                     counts[ch.topic] = counts.get(ch.topic, 0) + n
         return counts
+
+    def present(self, candidates: Iterable[str]) -> set[str]:
+        """Which ``candidates`` topics the run has: from the summaries, and for files without
+        one from the Channel records in their complete chunks."""
+        candidates = set(candidates)
+        found: set[str] = set()
+        for path in self.paths:
+            s = self.summary(path)
+            if s is not None:
+                found |= {ch.topic for ch in s.channels.values()} & candidates
+            else:
+                with open(path, "rb") as stream:
+                    found |= scan_topics(stream, candidates - found)
+        return found
 
     def time_span(self) -> tuple[int, int] | None:
         """(first, last) message log time (ns) of the run; files without summary are

@@ -206,3 +206,18 @@ def test_parallel_producers_files_interleave(tmp_path: Path) -> None:
     r, _ = analyze_run([tmp_path])
     assert r["samples"] == 1000
     np.testing.assert_allclose(r["mae"], [0.0, 0.3, 0.0], atol=1e-12)
+
+
+def test_truncated_estimate_only_log(tmp_path: Path) -> None:
+    """A daemon log (no truth) cut by a crash: actual = estimate, found without a summary."""
+    with Recorder(tmp_path, chunk_size=4096) as rec:
+        for i in range(2000):
+            t_ns = i * 20 * MS
+            rec.write(tp.REFERENCE, t_ns, m.Reference(i * 0.02, [0.0] * 6, [0.0] * 6, [0.0] * 6))
+            rec.write(tp.ESTIMATE, t_ns, m.State(i * 0.02, [0.05] + [0.0] * 5, [0.0] * 6))
+    (path,) = rec.paths
+    path.write_bytes(path.read_bytes()[: path.stat().st_size * 3 // 4])
+    r, _ = analyze_run([path])
+    assert r["actual_topic"] == tp.ESTIMATE and r["recovered"]
+    assert 1000 < r["samples"] < 2000
+    np.testing.assert_allclose(r["mae"], [0.05, 0.0, 0.0], atol=1e-12)

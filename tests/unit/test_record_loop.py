@@ -13,7 +13,7 @@ from rovpilot.analysis.run import analyze_run
 from rovpilot.record import LogReader, Recorder
 from rovpilot.record import topics as tp
 from rovpilot.record.check import check_file
-from rovpilot.record.loop import LoopRecorder, error_vectors
+from rovpilot.record.loop import LoopRecorder, error_vectors, sample_path
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,10 @@ def test_analysis_matches_the_loop_metrics(closed_loop_log: tuple[Path, object])
     np.testing.assert_allclose(r["mae"], metrics.mae[:3], rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(r["mae_angles"], metrics.mae[3:], rtol=1e-9, atol=1e-15)
     assert r["estimate_error"]["max"] == [0.0] * 6  # estimate = truth in this loop
+    internals = r["controller_internals"]
+    assert {"s", "K1", "K2", "lambda_d", "extra.lambda_eff"} <= set(internals)
+    k1 = internals["K1"]
+    assert np.isfinite([k1["min"], k1["max"]]).all() and k1["min"] <= min(k1["final"])
 
 
 def test_loop_log_is_complete_and_valid(closed_loop_log: tuple[Path, object]) -> None:
@@ -106,8 +110,10 @@ def test_mission_run_speed_table(tmp_path: Path) -> None:
     rec = Recorder(tmp_path, overflow="block")
     loop = LoopRecorder(rec, controller="mdsmac", every=2)
     loop.event(0, "arm")
+    path = sample_path(trajectory, max_poses=500)
+    assert len(path) == 500 and path[0] == list(map(float, mission.start))
     loop.mission(0, mission.name, mission_file.read_text(), trajectory.segment_spans(),
-                 path=mission_file.name)
+                 path=mission_file.name, reference_path=path)
 
     def record(step, plant, ctrl) -> None:  # type: ignore[no-untyped-def]
         loop.step(round(step.t * 1e9), reference=step.reference, estimate=step.estimate,
@@ -126,5 +132,7 @@ def test_mission_run_speed_table(tmp_path: Path) -> None:
     assert row["speed_error"] < 0.05
     assert r["events"]["counts"] == {"arm": 1, "mission_start": 1, "mission_end": 1}
     assert r["samples"] == round(trajectory.duration / 0.04)
+    (path_msg,) = LogReader(tmp_path).read_messages(tp.REFERENCE_PATH)
+    assert len(path_msg[1].poses) == 500 and path_msg[1].frame_id == "ned"
     (mission_msg,) = LogReader(tmp_path).read_messages(tp.MISSION)
     assert mission_msg[1].name == "speed-x-0.50" and len(mission_msg[1].sha256) == 64

@@ -82,3 +82,14 @@ def test_unknown_schema_decodes_as_dicts(tmp_path: Path) -> None:
     assert got["a"].tolist() == [0, 1, 2, 3, 4]
     assert got["v.1"].tolist() == [0, 2, 4, 6, 8]
     assert got["n.b"].tolist() == [0.5] * 5 and "s" not in got.fields
+
+
+def test_field_appearing_later_is_nan_before(tmp_path: Path) -> None:
+    with Recorder(tmp_path, chunk_size=600) as rec:
+        for i in range(40):
+            cov = None if i < 20 else [float(i)] * 12
+            rec.write(tp.ESTIMATE, i, m.State(0.0, [0.0] * 6, [0.0] * 6, cov=cov))
+    got = LogReader(tmp_path).read_topics([tp.ESTIMATE])[tp.ESTIMATE]
+    cov = got.fields["cov"]
+    assert cov.shape == (40, 12)
+    assert np.isnan(cov[:20]).all() and cov[20:, 0].tolist() == list(map(float, range(20, 40)))

@@ -33,7 +33,7 @@ class EstimatorConfig:
     """Noise levels (standard deviations) the filters assume, and health limits."""
 
     accel_noise: float = 0.05  # m/s^2/sqrt(Hz), process noise incl. accelerometer bias
-    velocity_decay: float = 0.2  # 1/s, see AxisFilter
+    velocity_decay: float = 0.0  # 1/s, see AxisFilter (0: velocity held between fixes)
     depth_sigma: float = 0.05  # m
     position_sigma: float = 0.05  # m (DVL-like position)
     velocity_sigma: float = 0.02  # m/s (DVL-like velocity)

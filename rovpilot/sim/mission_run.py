@@ -1,0 +1,199 @@
+"""Fly a mission file in process: plant with thrusters, simulated sensors and navigator,
+controller, allocation, T200 thrusters - recorded to MCAP like a real run.
+
+``fly_mission`` is what ``rovpilot sim`` runs. The log carries the mission, reference,
+estimate, simulator truth, error, wrench, thrusters, controller internals and events, so
+``rovpilot analyze`` judges it exactly as it judges a tank log. A wall collision ends the
+run as failed, with a ``collision`` event in the log (which still closes cleanly).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rovpilot.mission import Mission
+from rovpilot.record import messages as msg
+from rovpilot.record import topics as tp
+from rovpilot.sim.closed_loop import ClosedLoop, RunResult, StepRecord
+from rovpilot.sim.sensor_suite import SensorSetup, SensorSuite
+from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
+from rovpilot.vehicle.gnc import Rzyx
+from rovpilot.world import Tank
+
+
+class CollisionError(RuntimeError):
+    """The vehicle's hull touched a tank wall or the floor."""
+
+    def __init__(self, t: float, detail: str) -> None:
+        self.t = t
+        self.detail = detail
+        super().__init__(f"collision at t = {t:.2f} s: {detail}")
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    """How to fly: controller and gains, rates (Hz), disturbance, model error, sensors."""
+
+    controller: str = "mdsmac"
+    gains: str | None = None
+    vehicle: str | None = None  # preset or file; default: the mission's
+    seed: int = 0
+    control_rate: float = 50.0
+    plant_rate: float = 200.0
+    disturbance: DisturbanceConfig = field(default_factory=lambda: DisturbanceConfig(
+        mode="gaussian", sigma=(2.0, 2.0, 2.0, 0.2, 0.2, 0.2), hold_time=1.0))
+    perturbation: PerturbationConfig | None = field(default_factory=lambda: PerturbationConfig(
+        mass=0.05, added_mass=0.1, damping=0.1))
+    estimator: str = "sensors"  # "sensors" (navigator) or "truth"
+    sensors: SensorSetup = field(default_factory=SensorSetup)
+    duration: float | None = None  # s; default: the mission's duration plus 5 s of hold
+    record_every: int = 1
+
+
+@dataclass
+class FlightResult:
+    """What a flight did: the closed loop's result, the log files, a collision if any."""
+
+    run: RunResult | None
+    log_paths: list[Path]
+    collision: CollisionError | None
+    dropped: int
+    duration: float
+
+
+def hull_extent(eta: np.ndarray, size: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Half-extents (m) along the NED axes of the vehicle's bounding box (L, W, H) rotated
+    to attitude ``eta``: e_i = sum_j |R_ij| h_j."""
+    R = Rzyx(float(eta[3]), float(eta[4]), float(eta[5]))
+    h = (size[0] / 2.0, size[1] / 2.0, size[2] / 2.0)
+    return tuple(abs(R[i, 0]) * h[0] + abs(R[i, 1]) * h[1] + abs(R[i, 2]) * h[2]
+                 for i in range(3))  # type: ignore[return-value]
+
+
+def wall_contact(tank: Tank, eta: np.ndarray, size: tuple[float, float, float]) -> str | None:
+    """Which face the hull touches (the four walls and the floor), or None if clear.
+    Breaking the surface is not a collision."""
+    ex, ey, ez = hull_extent(eta, size)
+    x, y, z = float(eta[0]), float(eta[1]), float(eta[2])
+    gaps = (
+        (x - ex, "x = 0 wall"), (tank.length - x - ex, f"x = {tank.length:g} wall"),
+        (y - ey, "y = 0 wall"), (tank.width - y - ey, f"y = {tank.width:g} wall"),
+        (tank.depth - z - ez, "floor"),
+    )
+    gap, face = min(gaps)
+    if gap > 0.0:
+        return None
+    return f"hull at the {face} (centre at x {x:.2f}, y {y:.2f}, z {z:.2f} m)"
+
+
+def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None,
+                progress: Callable[[float], None] | None = None) -> FlightResult:
+    """Fly ``mission`` with ``options``; record to ``log`` (a directory or NAME.mcap; None:
+    no recording). ``progress`` is called with the fraction done now and then."""
+    from rovpilot.control import make_controller
+    from rovpilot.record import Recorder
+    from rovpilot.record.loop import LoopRecorder, sample_path
+    from rovpilot.vehicle import VehicleModel, load_vehicle, t200
+    from rovpilot.vehicle.allocation import Allocator
+    from rovpilot.vehicle.plant import Plant
+
+    params = load_vehicle(options.vehicle or mission.vehicle)
+    size = tuple(float(s) for s in params.size)
+    dt = 1.0 / options.plant_rate
+    period = round(options.plant_rate / options.control_rate) * dt
+    plant = Plant(params, dt, disturbance=options.disturbance,
+                  perturbation=options.perturbation, seed=options.seed)
+    controller = make_controller(options.controller, VehicleModel(params), options.gains)
+    allocator = Allocator.from_params(params)
+    trajectory = mission.trajectory()
+    duration = options.duration if options.duration is not None else trajectory.duration + 5.0
+    estimator = None
+    if options.estimator == "sensors":
+        estimator = SensorSuite(mission.tank, mission.start, options.sensors,
+                                density=params.fluid_density, gravity=params.gravity,
+                                seed=options.seed + 1)
+    elif options.estimator != "truth":
+        raise ValueError(f"unknown estimator {options.estimator!r} (sensors, truth)")
+
+    recorder = None
+    loop_rec = None
+    if log is not None:
+        recorder = Recorder(log, overflow="block", metadata={
+            "mission": mission.name, "controller": options.controller,
+            "vehicle": params.name, "seed": str(options.seed)})
+        loop_rec = LoopRecorder(recorder, controller=options.controller,
+                                every=options.record_every)
+        loop_rec.mission(0, mission.name, mission.text, trajectory.segment_spans(),
+                         path=mission.source, reference_path=sample_path(trajectory),
+                         roll=False)
+
+    steps_total = max(1, round(duration / period))
+    report_every = max(1, steps_total // 200)
+    counter = itertools.count()
+    voltage = params.thrusters.voltage
+
+    def on_step(step: StepRecord, plant_: Any, ctrl: Any) -> None:
+        k = next(counter)
+        contact = wall_contact(mission.tank, plant_.eta, size)
+        if contact is not None:
+            raise CollisionError(step.t, contact)
+        if loop_rec is not None:
+            thrust = plant_.thrust
+            loop_rec.step(round(step.t * 1e9), reference=step.reference, estimate=step.estimate,
+                          truth=(plant_.eta, plant_.nu), tau=step.tau,
+                          tau_achieved=plant_.tau_applied, thrust=step.command,
+                          pwm=t200.pwm_from_thrust(thrust, voltage),
+                          saturated=allocator_flags(step), internal=ctrl.internal_state(),
+                          timing=(period, 0.0, 0.0, 0.0))
+        if progress is not None and k % report_every == 0:
+            progress(k / steps_total)
+
+    last_flags: dict[str, Any] = {}
+
+    def allocator_flags(step: StepRecord) -> list[bool]:
+        return last_flags.get("flags", [step.saturated] * params.thrusters.count)
+
+    class _FlaggingAllocator:
+        """The allocator, remembering the last saturation flags for the log."""
+
+        def allocate(self, tau: np.ndarray) -> Any:
+            res = allocator.allocate(tau)
+            last_flags["flags"] = [bool(s) for s in res.saturated]
+            return res
+
+    loop = ClosedLoop(plant, controller, trajectory, allocator=_FlaggingAllocator(),
+                      estimator=estimator, callback=on_step, control_period=period)
+    collision: CollisionError | None = None
+    result: RunResult | None = None
+    try:
+        result = loop.run(duration, eta0=mission.start)
+    except CollisionError as exc:
+        collision = exc
+    finally:
+        if recorder is not None:
+            t_end = collision.t if collision is not None else (
+                result.duration if result is not None else 0.0)
+            t_ns = round(t_end * 1e9)
+            if collision is not None:
+                recorder.write(tp.EVENTS, t_ns, msg.Event(t_end, "collision", collision.detail))
+            elif result is not None and result.diverged:
+                recorder.write(tp.EVENTS, t_ns, msg.Event(t_end, "diverged",
+                                                          "position error beyond limit"))
+            recorder.write(tp.EVENTS, t_ns, msg.Event(t_end, "mission_end", mission.name))
+            recorder.close()
+    if progress is not None:
+        progress(1.0)
+    return FlightResult(
+        run=result,
+        log_paths=list(recorder.paths) if recorder is not None else [],
+        collision=collision,
+        dropped=recorder.dropped if recorder is not None else 0,
+        duration=collision.t if collision is not None else (
+            result.duration if result is not None else 0.0),
+    )

@@ -1,0 +1,132 @@
+"""Simulated sensors feeding the navigator: the in-process stand-in for the telemetry the
+daemon gets over MAVLink (autopilot attitude, IMU, pressure depth, sonars, optional DVL).
+
+``SensorSuite(...)(t, plant)`` is an estimator callable for ``ClosedLoop``: it samples every
+sensor model of ``rovpilot.sensors`` at the plant's true state, feeds the samples to a
+``rovpilot.estimation.Navigator`` and returns its estimate. Seeded; no clocks, no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rovpilot.estimation import EstimatorConfig, Navigator
+from rovpilot.sensors import (
+    AttitudeConfig,
+    AttitudeSensor,
+    Dvl,
+    Imu,
+    PressureSensor,
+    Rangefinder,
+    RangefinderConfig,
+    ardusub_depth,
+    specific_force_body,
+)
+from rovpilot.typedefs import StateEstimate
+from rovpilot.world import Tank
+
+#: Sonar mountings by name: beam direction in the body frame (FRD).
+SONAR_BEAMS: dict[str, tuple[float, float, float]] = {
+    "forward": (1.0, 0.0, 0.0),
+    "aft": (-1.0, 0.0, 0.0),
+    "port": (0.0, -1.0, 0.0),
+    "starboard": (0.0, 1.0, 0.0),
+}
+
+
+@dataclass(frozen=True)
+class SensorSetup:
+    """Which sensors the vehicle carries and how often each reports (Hz).
+
+    ``sonars``: names from ``SONAR_BEAMS`` (Ping-class rangefinders); ``dvl``: a DVL-like
+    velocity source. ``heading_walk`` (rad/sqrt(s)) is the autopilot's heading error random
+    walk (a compass bounds it on a real vehicle; ArduSub's EKF reports it as attitude).
+    """
+
+    depth_rate: float = 10.0
+    sonar_rate: float = 10.0
+    sonars: tuple[str, ...] = ("port", "forward")
+    dvl: bool = True
+    heading_walk: float = 1e-4
+
+    def __post_init__(self) -> None:
+        unknown = [s for s in self.sonars if s not in SONAR_BEAMS]
+        if unknown:
+            raise ValueError(f"unknown sonar mounting {unknown[0]!r}; known: "
+                             f"{', '.join(SONAR_BEAMS)}")
+        if not self.depth_rate > 0.0 or not self.sonar_rate > 0.0:
+            raise ValueError("sensor rates must be > 0 Hz")
+
+
+class SensorSuite:
+    """Sensors + navigator as a ``ClosedLoop`` estimator (see the module docstring)."""
+
+    def __init__(self, tank: Tank, start: ArrayLike, setup: SensorSetup | None = None, *,
+                 density: float = 997.0, gravity: float = 9.81, seed: int = 0,
+                 estimator: EstimatorConfig | None = None) -> None:
+        self.setup = setup or SensorSetup()
+        self.tank = tank
+        self.start = np.asarray(start, dtype=float).copy()
+        seeds = np.random.SeedSequence(seed).generate_state(8)
+        self.imu = Imu(seed=int(seeds[0]))
+        self.attitude = AttitudeSensor(
+            AttitudeConfig(heading_drift_rate=0.0, heading_walk=self.setup.heading_walk),
+            seed=int(seeds[1]))
+        self.pressure = PressureSensor(density, gravity, seed=int(seeds[2]))
+        self.ground_pressure = self.pressure.config.surface_pressure
+        self.spec_grav = density * gravity / 9800.0
+        self.sonars = [
+            (SONAR_BEAMS[name], Rangefinder(tank, RangefinderConfig(direction=SONAR_BEAMS[name]),
+                                            seed=int(seeds[3 + i])))
+            for i, name in enumerate(self.setup.sonars[:4])
+        ]
+        self.dvl = Dvl(self.start, seed=int(seeds[7])) if self.setup.dvl else None
+        self.navigator = Navigator(estimator, tank=tank)
+        self._last_t = 0.0
+        self._next_depth = 0.0
+        self._next_sonar = 0.0
+        self.last_range: list[float | None] = [None] * len(self.sonars)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start over at the start pose (the navigator is told where the vehicle is)."""
+        self.navigator.reset(0.0, self.start)
+        self._last_t = 0.0
+        self._next_depth = 0.0
+        self._next_sonar = 0.0
+
+    def __call__(self, t: float, plant: object) -> StateEstimate:
+        """Sample the sensors at the plant's state at time ``t`` (s); return the estimate."""
+        if t <= 0.0:
+            self.reset()
+        eta, nu, nu_dot = plant.eta, plant.nu, plant.nu_dot  # type: ignore[attr-defined]
+        dt = t - self._last_t
+        self._last_t = t
+        nav = self.navigator
+        self.imu.step(dt)
+        self.attitude.step(dt)
+        att = self.attitude.measure(eta, nu)
+        nav.update_attitude(t, (att.roll, att.pitch, att.yaw),
+                            (att.rollspeed, att.pitchspeed, att.yawspeed))
+        imu = self.imu.measure(specific_force_body(eta, nu, nu_dot), nu[3:])
+        nav.update_imu(t, imu.accel)
+        if t >= self._next_depth:
+            self._next_depth = t + 1.0 / self.setup.depth_rate
+            sample = self.pressure.measure(float(eta[2]))
+            nav.update_depth(t, ardusub_depth(sample.pressure, self.ground_pressure,
+                                              self.spec_grav))
+        if self.dvl is not None:
+            self.dvl.step(dt, eta, nu)
+            nav.update_velocity(t, self.dvl.sample().velocity)
+        if t >= self._next_sonar:
+            self._next_sonar = t + 1.0 / self.setup.sonar_rate
+            for i, (beam, sonar) in enumerate(self.sonars):
+                d = sonar.measure(eta)
+                self.last_range[i] = d
+                if d is not None and math.isfinite(d):
+                    nav.update_range(t, d, beam)
+        return nav.estimate(t)

@@ -15,8 +15,6 @@ import time
 from dataclasses import asdict, dataclass
 from types import FrameType
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
 from firmware_sim import streams
 from firmware_sim.autopilot import MAV_SEVERITY_CRITICAL, Autopilot, Send
 from firmware_sim.lockstep import LockstepGate
@@ -159,11 +157,12 @@ class FirmwareSim:
     def _emit_telemetry(self) -> None:
         t, tick = self.sim.t, self.sim.tick_s
         lockstep = self.options.lockstep
-        for link in list(self.hub.links):
+        get = self.telemetry.get
+        for link in self.hub.links:
             for msg_id in link.state.due_messages(t, tick):
                 if lockstep and msg_id == streams.SYSTEM_TIME:
                     continue  # the marker below carries it every tick
-                link.send(self.telemetry.get(msg_id))
+                link.send(get(msg_id))
         if lockstep:
             self.hub.broadcast(self.telemetry.get(streams.SYSTEM_TIME))
             self.gate.marker_sent(self.autopilot.counters.overrides_accepted)
@@ -225,8 +224,3 @@ def main(options: SimOptions) -> int:
         print(json.dumps({"firmware_sim": asdict(stats)}), file=sys.stderr, flush=True)
     return 0
 
-
-def message_name(msg_id: int) -> str:
-    """MAVLink name of a message id (for diagnostics)."""
-    entry = mavlink.mavlink_map.get(msg_id)
-    return entry.msgname if entry is not None else f"#{msg_id}"

@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from firmware_sim.modes import BOOT_MODE, MODE_NAMES, MODES, POSITION_MODES
 from firmware_sim.params import ParameterStore
-from firmware_sim.rc import RcInput
+from firmware_sim.rc import RcInput, output_sources, outputs_from_sources
 from firmware_sim.streams import AUTOPILOT_VERSION, StreamSchedule, group_members
 
 Send = Callable[[mavlink.MAVLink_message], None]
@@ -67,7 +67,9 @@ class Autopilot:
         self.gcs_last_seen: float | None = None
         self.gcs_failsafe = False
         self.counters = AutopilotCounters()
-        self.servo_functions = [params.get_int(f"SERVO{n}_FUNCTION") for n in range(1, 17)]
+        self.servo_functions: list[int] = []
+        self._output_sources: list[int] = []
+        self._update_servo_functions()
         self._handlers: dict[str, Callable[[mavlink.MAVLink_message, float, Send, object],
                                            None]] = {
             "HEARTBEAT": self._heartbeat,
@@ -162,9 +164,11 @@ class Autopilot:
 
     def servo_outputs(self) -> list[int]:
         """SERVO1..16 (us, 0 = no pulse)."""
-        from firmware_sim.rc import servo_outputs
+        return outputs_from_sources(self._output_sources, self.rc.values())
 
-        return servo_outputs(self.servo_functions, self.rc)
+    def _update_servo_functions(self) -> None:
+        self.servo_functions = [self.params.get_int(f"SERVO{n}_FUNCTION") for n in range(1, 17)]
+        self._output_sources = output_sources(self.servo_functions)
 
     # --- arming and modes ---------------------------------------------------------------
     def set_armed(self, armed: bool) -> None:
@@ -221,8 +225,7 @@ class Autopilot:
         if not self.params.set(name, float(msg.param_value)):
             return  # unknown or non-finite: ArduPilot does not answer
         if name.startswith("SERVO") and name.endswith("_FUNCTION"):
-            self.servo_functions = [self.params.get_int(f"SERVO{n}_FUNCTION")
-                                    for n in range(1, 17)]
+            self._update_servo_functions()
         self.broadcast(self.param_value(name))
 
     # --- commands -----------------------------------------------------------------------

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from firmware_sim.transport import encode_frame
+
 GCS_SYSID = 255
 IGNORE_LOW = 65535  # channels 1-8: ignore
 
@@ -112,7 +114,7 @@ class MavClient:
 
     def send(self, msg: mavlink.MAVLink_message) -> None:
         """Encode and send one message."""
-        self.send_bytes(msg.pack(self.mav))
+        self.send_bytes(encode_frame(msg, self.mav))
         self.mav.seq = (self.mav.seq + 1) % 256
 
     def send_bytes(self, data: bytes) -> None:

@@ -66,18 +66,29 @@ class RcInput:
         return self._value[number - 1]
 
     def values(self) -> list[int]:
-        """RCIN1..16 (us, 0 = none)."""
-        return list(self._value)
+        """RCIN1..16 (us, 0 = none); the live list: do not modify."""
+        return self._value
+
+
+def output_sources(functions: Sequence[int]) -> list[int]:
+    """For each SERVOn_FUNCTION: the RCIN index (0-based) it passes through, or -1 for a
+    motor function (neutral 1500 us), or -2 for anything else (no pulse)."""
+    out = []
+    for function in functions[:SERVO_OUTPUTS]:
+        if SERVO_FUNCTION_RCIN1 <= function < SERVO_FUNCTION_RCIN1 + RC_CHANNELS:
+            out.append(function - SERVO_FUNCTION_RCIN1)
+        elif SERVO_FUNCTION_MOTOR1 <= function < SERVO_FUNCTION_MOTOR1 + 8:
+            out.append(-1)
+        else:
+            out.append(-2)
+    return out
 
 
 def servo_outputs(functions: Sequence[int], rc: RcInput) -> list[int]:
     """SERVO1..16 pulse widths (us, 0 = no pulse) for the given SERVOn_FUNCTION values."""
-    out = []
-    for function in functions[:SERVO_OUTPUTS]:
-        if SERVO_FUNCTION_RCIN1 <= function < SERVO_FUNCTION_RCIN1 + RC_CHANNELS:
-            out.append(rc.channel(function - SERVO_FUNCTION_RCIN1 + 1))
-        elif SERVO_FUNCTION_MOTOR1 <= function < SERVO_FUNCTION_MOTOR1 + 8:
-            out.append(NEUTRAL_US)
-        else:
-            out.append(0)
-    return out
+    return outputs_from_sources(output_sources(functions), rc.values())
+
+
+def outputs_from_sources(sources: Sequence[int], rcin: Sequence[int]) -> list[int]:
+    """Pulse widths (us) from ``output_sources`` and RCIN values (us, 0 = none)."""
+    return [rcin[i] if i >= 0 else (NEUTRAL_US if i == -1 else 0) for i in sources]

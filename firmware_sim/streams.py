@@ -105,14 +105,12 @@ class StreamSchedule:
         """Message ids due at sim time ``now``; advances their due times. ``tick`` is the
         loop period: a message that fell more than a tick behind is re-phased."""
         out = []
+        limit = now + 1e-9
+        dues = self.due
         for msg_id, interval in self.intervals.items():
-            if interval is None:
+            if interval is None or dues[msg_id] > limit:
                 continue
-            due = self.due[msg_id]
-            if due <= now + 1e-9:
-                out.append(msg_id)
-                due += interval
-                if due < now - tick:
-                    due = now + interval
-                self.due[msg_id] = due
+            out.append(msg_id)
+            due = dues[msg_id] + interval
+            dues[msg_id] = now + interval if due < now - tick else due
         return out

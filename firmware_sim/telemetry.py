@@ -223,8 +223,7 @@ class Telemetry:
         return mavlink.MAVLink_servo_output_raw_message(self._us & 0xFFFFFFFF, 0, *out)
 
     def rc_channels(self) -> mavlink.MAVLink_message:
-        rc = self.ap.rc.values()
-        return mavlink.MAVLink_rc_channels_message(self._ms, 16, *rc, 0, 0, 255)
+        return mavlink.MAVLink_rc_channels_message(self._ms, 16, *self.ap.rc.values(), 0, 0, 255)
 
     def battery_status(self) -> mavlink.MAVLink_message:
         bat = self.sim.battery

@@ -17,6 +17,7 @@ import contextlib
 import os
 import selectors
 import socket
+import struct
 import time
 import tty
 from collections.abc import Callable
@@ -27,6 +28,36 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 MAX_OUT_BUFFER = 1 << 20  # bytes queued per link before frames are dropped
 SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink signing timestamps count 10 us from it
+_V2_HEADER = struct.Struct("<BBBBBBBHB")
+_CRC = struct.Struct("<H")
+
+
+def _payload_only(mav: object, crc_extra: int, payload: bytes, force_mavlink1: bool = False
+                  ) -> bytes:
+    return payload
+
+
+def encode_frame(msg: mavlink.MAVLink_message, mav: mavlink.MAVLink) -> bytes:
+    """``msg`` framed as MAVLink 2 with ``mav``'s ids and sequence number: byte for byte
+    what ``msg.pack(mav)`` gives, without its per-frame objects on unsigned links.
+
+    The payload still comes from pymavlink (its generated ``pack`` with the field order
+    and types); only the framing (trailing-zero truncation, header, CRC with the
+    message's CRC extra) is done here. Signed links use pymavlink's own path.
+    """
+    crc16 = mavlink.mcrf4xx
+    if mav.signing.sign_outgoing or crc16 is None:
+        return msg.pack(mav)
+    msg._pack = _payload_only  # type: ignore[method-assign]
+    try:
+        payload = msg.pack(mav)
+    finally:
+        del msg._pack
+    body = payload.rstrip(b"\x00") or payload[:1]
+    msg_id = msg.get_msgId()
+    frame = _V2_HEADER.pack(253, len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
+                            msg_id & 0xFFFF, msg_id >> 16) + body
+    return frame + _CRC.pack(crc16(frame[1:] + bytes((msg.crc_extra,)), 0xFFFF))
 
 
 @dataclass
@@ -74,6 +105,7 @@ class Link:
         self.closed = False
         self.state: Any = None  # owned by the application (stream schedule etc.)
         self.registered_fd = -1
+        self.on_close: Callable[[Link], None] | None = None
         self._out = bytearray()
 
     def fileno(self) -> int:  # pragma: no cover - overridden
@@ -100,7 +132,7 @@ class Link:
         """Encode ``msg`` with this link's sequence number (and signature) and queue it."""
         if self.closed:
             return
-        buf = msg.pack(self.mav)
+        buf = encode_frame(msg, self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256
         self.stats.sent += 1
         self.write(buf)
@@ -144,8 +176,11 @@ class Link:
         raise NotImplementedError
 
     def close(self) -> None:
-        """Stop using the link."""
-        self.closed = True
+        """Stop using the link (the hub unregisters it before the descriptor closes)."""
+        if not self.closed:
+            self.closed = True
+            if self.on_close is not None:
+                self.on_close(self)
 
 
 class SocketLink(Link):
@@ -327,6 +362,7 @@ class Hub:
     def _add(self, link: Link) -> None:
         self.links.append(link)
         link.registered_fd = link.fileno()
+        link.on_close = self._forget
         self.selector.register(link.registered_fd, selectors.EVENT_READ, link)
         self.on_new_link(link)
 
@@ -341,9 +377,8 @@ class Hub:
                 continue
             if events & selectors.EVENT_WRITE:
                 link.flush()
-            if events & selectors.EVENT_READ:
+            if events & selectors.EVENT_READ and not link.closed:
                 out.extend((link, msg) for msg in link.read_ready())
-                self._dirty = self._dirty or link.closed
         if self._dirty:
             self._update_interest()
         return out
@@ -356,14 +391,16 @@ class Hub:
         name = f"tcp:{addr[0]}:{addr[1]}"
         self._add(SocketLink(name, self.factory.make(), sock))
 
+    def _forget(self, link: Link) -> None:
+        """Unregister a closing link while its descriptor is still open."""
+        with contextlib.suppress(KeyError, ValueError):
+            self.selector.unregister(link.registered_fd)
+        if link in self.links:
+            self.links.remove(link)
+
     def _update_interest(self) -> None:
         self._dirty = False
-        for link in list(self.links):
-            if link.closed:
-                with contextlib.suppress(KeyError, ValueError):
-                    self.selector.unregister(link.registered_fd)
-                self.links.remove(link)
-                continue
+        for link in self.links:
             events = selectors.EVENT_READ | (selectors.EVENT_WRITE if link.wants_write else 0)
             self._dirty = self._dirty or link.wants_write
             with contextlib.suppress(KeyError, ValueError, OSError):
@@ -378,15 +415,15 @@ class Hub:
     def flush(self) -> None:
         """Push queued bytes where the socket takes them."""
         dirty = False
-        for link in self.links:
+        for link in list(self.links):
             link.flush()
-            dirty = dirty or link.wants_write or link.closed
+            dirty = dirty or link.wants_write
         if dirty or self._dirty:
             self._update_interest()
 
     def close(self) -> None:
         """Close every link, listener and descriptor."""
-        for link in self.links:
+        for link in list(self.links):
             link.close()
         for sock in self.listeners:
             with contextlib.suppress(OSError):

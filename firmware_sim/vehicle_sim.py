@@ -11,6 +11,7 @@ the statistics do not depend on the stream rates. No clocks, no I/O.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,8 @@ FloatArray = NDArray[np.float64]
 
 #: Pulses shorter than this are "no pulse": the ESC stops the thruster.
 MIN_VALID_PULSE_US = 800
+#: A flat battery still gives the thruster model a positive supply voltage (V).
+MIN_PLANT_VOLTAGE = 1.0
 
 
 @dataclass(frozen=True)
@@ -59,14 +62,21 @@ def thrust_from_pulses(pulses: FloatArray, voltage: float) -> FloatArray:
 
 
 class _LazySensor:
-    """Accumulates elapsed time for a sensor read at most once per tick."""
+    """Reads a sensor at most once per tick; ``read(elapsed)`` gets the sim time (s)
+    since its previous read so random walks advance by the time that passed."""
 
-    __slots__ = ("elapsed", "stamp", "value")
+    __slots__ = ("last_tick", "read", "value")
 
-    def __init__(self) -> None:
-        self.elapsed = 0.0
-        self.stamp = -1
+    def __init__(self, read: Callable[[float], object]) -> None:
+        self.read = read
+        self.last_tick = -1  # -1: never read (elapsed then counts from t = 0)
         self.value: object = None
+
+    def get(self, ticks: int, tick_s: float) -> object:
+        if self.last_tick != ticks:
+            self.value = self.read((ticks - max(self.last_tick, 0)) * tick_s)
+            self.last_tick = ticks
+        return self.value
 
 
 class VehicleSim:
@@ -107,8 +117,12 @@ class VehicleSim:
         self._thrust_key: tuple[tuple[int, ...], float] | None = None
         self._plant_voltage = self.plant.voltage
         self._contact = [False] * 6
-        self._lazy = {name: _LazySensor() for name in ("imu1", "imu2", "attitude", "pressure",
-                                                       "range")}
+        self._imu1 = _LazySensor(lambda dt: self._imu(self.imu1, dt))
+        self._imu2 = _LazySensor(lambda dt: self._imu(self.imu2, dt))
+        self._attitude = _LazySensor(self._read_attitude)
+        self._pressure = _LazySensor(
+            lambda dt: self.pressure_sensor.measure(float(self.plant.eta[2])))
+        self._range = _LazySensor(self._read_range)
 
     def _warm_up(self, params: VehicleParams) -> None:
         """Run the compiled kernel once on a throwaway plant, so that compiling (or
@@ -136,7 +150,7 @@ class VehicleSim:
     def tick(self, pulses: list[int]) -> list[Collision]:
         """Advance one control tick with the first n servo outputs (us) driving the
         thrusters; returns the collisions that started during it."""
-        voltage = self.battery.voltage
+        voltage = max(self.battery.voltage, MIN_PLANT_VOLTAGE)
         if abs(voltage - self._plant_voltage) > 0.02:
             self.plant.voltage = voltage
             self._plant_voltage = voltage
@@ -149,8 +163,6 @@ class VehicleSim:
         self.ticks += 1
         self.battery.step(self.plant.current, self.tick_s)
         events = self._enforce_walls()
-        for lazy in self._lazy.values():
-            lazy.elapsed += self.tick_s
         if self.dvl is not None:
             self.dvl.step(self.tick_s, self.plant.eta, self.plant.nu)
         return events
@@ -197,36 +209,31 @@ class VehicleSim:
         return events
 
     # --- sensors (lazy, once per tick) ------------------------------------------------
-    def _read(self, name: str, read: object) -> object:
-        lazy = self._lazy[name]
-        if lazy.stamp != self.ticks:
-            lazy.value = read(lazy.elapsed)  # type: ignore[operator]
-            lazy.elapsed = 0.0
-            lazy.stamp = self.ticks
-        return lazy.value
-
     def _imu(self, imu: Imu, elapsed: float) -> ImuSample:
         imu.step(elapsed)
         f = specific_force_body(self.plant.eta, self.plant.nu, self.plant.nu_dot,
                                 self.params.gravity)
         return imu.measure(f, self.plant.nu[3:6])
 
+    def _read_attitude(self, elapsed: float) -> AttitudeEstimate:
+        self.attitude_sensor.step(elapsed)
+        return self.attitude_sensor.measure(self.plant.eta, self.plant.nu)
+
+    def _read_range(self, elapsed: float) -> float | None:
+        return self.rangefinder.measure(self.plant.eta) if self.rangefinder else None
+
     def imu_sample(self, which: int = 1) -> ImuSample:
         """Reading of IMU 1 (RAW_IMU) or 2 (SCALED_IMU2)."""
-        imu = self.imu1 if which == 1 else self.imu2
-        return self._read(f"imu{which}", lambda dt: self._imu(imu, dt))  # type: ignore[return-value]
+        lazy = self._imu1 if which == 1 else self._imu2
+        return lazy.get(self.ticks, self.tick_s)  # type: ignore[return-value]
 
     def attitude(self) -> AttitudeEstimate:
         """The autopilot's attitude estimate."""
-        def read(dt: float) -> AttitudeEstimate:
-            self.attitude_sensor.step(dt)
-            return self.attitude_sensor.measure(self.plant.eta, self.plant.nu)
-        return self._read("attitude", read)  # type: ignore[return-value]
+        return self._attitude.get(self.ticks, self.tick_s)  # type: ignore[return-value]
 
     def pressure(self) -> PressureSample:
         """External pressure sensor reading at the vehicle's depth."""
-        return self._read("pressure",  # type: ignore[return-value]
-                          lambda dt: self.pressure_sensor.measure(float(self.plant.eta[2])))
+        return self._pressure.get(self.ticks, self.tick_s)  # type: ignore[return-value]
 
     def dvl_sample(self) -> DvlSample | None:
         """DVL position/velocity (NED) or None without a DVL."""
@@ -234,10 +241,7 @@ class VehicleSim:
 
     def range_reading(self) -> float | None:
         """Rangefinder distance (m) or None (no sensor or no echo)."""
-        if self.rangefinder is None:
-            return None
-        rf = self.rangefinder
-        return self._read("range", lambda dt: rf.measure(self.plant.eta))  # type: ignore[return-value]
+        return self._range.get(self.ticks, self.tick_s)  # type: ignore[return-value]
 
     @property
     def surface_pressure(self) -> float:

@@ -127,10 +127,11 @@ def test_message_interval_changes_the_measured_rate(start_sim, connect):
     assert client.recv_match("AUTOPILOT_VERSION", 5.0) is not None
     client.command(512, 9999)
     assert client.recv_match("COMMAND_ACK", 5.0, lambda m: m.command == 512).result == 4
-    # the legacy REQUEST_DATA_STREAM switches a group (EXTRA2 = VFR_HUD) off
+    # the legacy REQUEST_DATA_STREAM switches a group (EXTRA2 = VFR_HUD) off; the reply to
+    # a later request proves it was handled: nothing after it may be a VFR_HUD
     client.send(mavlink.MAVLink_request_data_stream_message(1, 1, 11, 0, 0))
-    client.recv_match("ATTITUDE", 5.0)
-    client.recv_match("VFR_HUD", 1.0)  # one may be in flight
+    client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"SYSID_MYGCS", -1))
+    assert client.recv_match("PARAM_VALUE", 5.0) is not None
     assert client.recv_match("VFR_HUD", 1.0) is None
 
 
@@ -202,3 +203,16 @@ def test_bad_endpoint_and_key_are_reported():
         spawn(["--endpoint", "carrier-pigeon:1"])
     with pytest.raises(RuntimeError, match="signing-key"):
         spawn(["--signing-key", "abcd"])
+
+
+def test_rovpilot_sitl_is_the_same_program():
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "rovpilot", "sitl", "--endpoint", "tcpin:127.0.0.1:0",
+         "--speedup", "10", "--duration", "1.0"],
+        capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "firmware_sim: ready" in done.stdout
+    assert '"sim_time": 1.0' in done.stderr

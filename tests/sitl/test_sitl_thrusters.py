@@ -34,11 +34,13 @@ def test_passthrough_disarmed_and_wrong_sysid_ignored(start_sim, connect):
     gcs.set_interval(SERVO_OUTPUT_RAW, 20.0)
     first = gcs.recv_match("SERVO_OUTPUT_RAW", 5.0)
     assert _servos(first) == [0] * 8  # no RC input: no pulse
-    # an override from a system that is not SYSID_MYGCS is dropped silently
+    # an override from a system that is not SYSID_MYGCS is dropped silently; the TIMESYNC
+    # answer after them tells the sim time by which they were handled
     for _ in range(5):
         other.override([1700] * 8)
-    stamp = gcs.recv_match("SERVO_OUTPUT_RAW", 5.0).time_usec
-    later = gcs.recv_match("SERVO_OUTPUT_RAW", 5.0, lambda m: m.time_usec > stamp + 200_000)
+    other.send(mavlink.MAVLink_timesync_message(0, 1))
+    handled_us = other.recv_match("TIMESYNC", 5.0).tc1 / 1000.0
+    later = gcs.recv_match("SERVO_OUTPUT_RAW", 5.0, lambda m: m.time_usec > handled_us + 100_000)
     assert _servos(later) == [0] * 8
     # from the GCS id it passes straight through, although the vehicle is disarmed
     pwm = [1100, 1200, 1300, 1400, 1600, 1700, 1800, 1900]
@@ -68,32 +70,40 @@ def test_outputs_hold_for_override_time_then_drop_to_zero(start_sim, connect):
 
 
 def test_gcs_failsafe_disarms_at_its_timeout(start_sim, connect):
-    client = connect(start_sim("--speedup", "8"))
-    client.set_interval(GLOBAL_POSITION_INT, 50.0)
+    # lockstep makes the timing exact: sim time only moves one step per override (or per
+    # 10 ms of silence), so the failsafe time does not depend on the host's load
+    client = connect(start_sim("--lockstep", "--lockstep-timeout", "0.01"))
     client.send(mavlink.MAVLink_param_set_message(1, 1, b"FS_GCS_TIMEOUT", 2.0, 9))
-    client.recv_match("PARAM_VALUE", 5.0, lambda m: m.param_id == "FS_GCS_TIMEOUT")
+    assert client.recv_match("PARAM_VALUE", 5.0, lambda m: m.param_id == "FS_GCS_TIMEOUT")
     client.command(400, 1)
-    assert client.recv_match("HEARTBEAT", 5.0, lambda m: m.base_mode & 128) is not None
-    # overrides from the GCS id count as GCS traffic and keep it armed
-    first_ms = last_ms = client.recv_match("GLOBAL_POSITION_INT", 5.0).time_boot_ms
-    while last_ms < first_ms + 3000:  # longer than FS_GCS_TIMEOUT
-        client.override([1500] * 8)
-        last_ms = client.recv_match("GLOBAL_POSITION_INT", 5.0).time_boot_ms
-    assert client.recv_match("HEARTBEAT", 5.0).base_mode & 128
-    # then silence: the failsafe trips FS_GCS_TIMEOUT later and disarms
+    assert client.recv_match("COMMAND_ACK", 5.0, lambda m: m.command == 400).result == 0
+    client.override([1500] * 8)
+    beats: list = []
+
+    def keep_overriding(step: int, msgs: list) -> list[int]:
+        beats.extend(m for m in msgs if m.get_type() == "HEARTBEAT")
+        return [1500] * 8
+
+    # overrides from the GCS id count as GCS traffic: 3 s of them keep it armed
+    last_ms = client.run_steps(150, keep_overriding)
+    assert last_ms >= 3000 and len(beats) >= 3
+    assert all(b.base_mode & 128 for b in beats)
+    # then silence: FS_GCS_TIMEOUT after the last override the failsafe disarms
     text = client.recv_match("STATUSTEXT", 10.0, lambda m: "GCS Failsafe" in m.text)
     assert text is not None
-    after = client.recv_match("GLOBAL_POSITION_INT", 5.0)
-    assert (after.time_boot_ms - last_ms) / 1000.0 == pytest.approx(2.0, abs=0.3)
-    hb = client.recv_match("HEARTBEAT", 5.0)
+    marker = client.recv_match("SYSTEM_TIME", 5.0)
+    assert marker.time_boot_ms - last_ms == pytest.approx(2000 + 20, abs=1)
+    hb = client.recv_match("HEARTBEAT", 10.0)
     assert not hb.base_mode & 128 and hb.system_status == 5  # disarmed, CRITICAL
     # traffic again clears the failsafe
     client.send(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))
-    assert client.recv_match("STATUSTEXT", 5.0, lambda m: "Cleared" in m.text) is not None
+    assert client.recv_match("STATUSTEXT", 10.0, lambda m: "Cleared" in m.text) is not None
 
 
-def test_pressure_and_depth_agree_the_ardusub_way(start_sim, connect):
-    client = connect(start_sim("--speedup", "4"))
+def test_pressure_and_depth_agree_the_ardusub_way(start_sim, connect, tmp_path):
+    world = tmp_path / "deep.toml"
+    world.write_text("[start]\nposition = [9.0, 11.0, 10.0]\n")  # 10 m down in the cabin
+    client = connect(start_sim("--speedup", "4", "--world", str(world)))
     for msg_id in (74, 137):  # VFR_HUD, SCALED_PRESSURE2
         client.set_interval(msg_id, 50.0)
     p_ground = 101325.0
@@ -104,7 +114,7 @@ def test_pressure_and_depth_agree_the_ardusub_way(start_sim, connect):
             pressure = client.recv_match("SCALED_PRESSURE2", 5.0)
             hud = client.recv_match("VFR_HUD", 5.0)
             depth = (pressure.press_abs * 100.0 - p_ground) / 9800.0 / spec_grav
-            assert depth > 0.3  # starts 2 m down, rising slowly (positively buoyant)
+            assert 5.0 < depth < 10.1  # rising slowly: positively buoyant
             assert -hud.alt == pytest.approx(depth, abs=0.06)
 
 

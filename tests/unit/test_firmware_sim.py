@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from firmware_sim.autopilot import Autopilot
@@ -216,3 +218,73 @@ def test_cli_options_are_validated():
                        (["--sysid", "0"], "sysid")):
         with pytest.raises(ValueError, match=text):
             options_from_args(parser.parse_args(argv))
+
+
+def test_the_shipped_example_world_loads():
+    from importlib import resources
+
+    text = (resources.files("firmware_sim") / "world-example.toml").read_text()
+    world = loads_world(text, "world-example.toml")
+    assert world.tank.name == "pool" and world.dvl is not None
+    assert world.rangefinder is not None and world.perturbation.added_mass == 0.2
+    assert world.start_eta()[:3] == (10.0, 3.0, 1.5)
+
+
+_values = st.sampled_from([0, 1100, 1500, 1900, 65534, 65535])
+
+
+@given(st.lists(st.tuples(st.floats(0.0, 2.0), st.lists(_values, min_size=16, max_size=16)),
+                min_size=1, max_size=12),
+       st.sampled_from([-1.0, 0.5, 3.0]))
+def test_rc_overrides_follow_ardusub_rules(batches, override_time):
+    """Against a direct statement of the rules, over random override sequences."""
+    rc = RcInput()
+    expect = [0] * 16
+    stamp = [0.0] * 16
+    now = 0.0
+    for dt, values in batches:
+        now += dt
+        rc.expire(now, override_time)
+        for i in range(16):
+            if override_time >= 0 and expect[i] and now - stamp[i] > override_time:
+                expect[i] = 0
+        rc.apply_override(values, now, override_time)
+        for i, v in enumerate(values):
+            ignore = v == 65535 if i < 8 else v in (0, 65535)
+            if ignore:
+                continue
+            release = v == 0 if i < 8 else v == 65534
+            expect[i] = 0 if release else v
+            stamp[i] = now
+        assert rc.values() == expect
+
+
+@given(st.integers(0, 2**32 - 1), st.floats(-4.0, 4.0), st.integers(0, 255),
+       st.lists(st.integers(0, 65535), min_size=16, max_size=16))
+def test_fast_framing_is_byte_identical_to_pymavlink(stamp, angle, seq, pwm):
+    from firmware_sim.transport import encode_frame
+
+    msgs = [
+        mavlink.MAVLink_attitude_message(stamp, angle, -angle, 0.0, 0.0, 0.0, 0.0),
+        mavlink.MAVLink_servo_output_raw_message(stamp, 0, *pwm),
+        mavlink.MAVLink_heartbeat_message(12, 3, 81, 19, 3, 3),
+        mavlink.MAVLink_param_value_message(b"SERVO1_FUNCTION", angle, 4, 30, 14),
+        mavlink.MAVLink_system_time_message(0, stamp),
+        mavlink.MAVLink_battery_status_message(0, 0, 3, 32767, [15000] + [65535] * 9, 100,
+                                               7, 4, 99, 0, 1, [0] * 4, 0, 0),
+    ]
+    for msg in msgs:
+        ours, theirs = mavlink.MAVLink(None, 1, 1), mavlink.MAVLink(None, 1, 1)
+        ours.seq = theirs.seq = seq
+        assert encode_frame(msg, ours) == msg.pack(theirs)
+
+
+def test_rangefinder_orientation_codes():
+    from firmware_sim.telemetry import sensor_orientation
+
+    assert sensor_orientation((0.0, 1.0, 0.0)) == 2  # YAW_90, starboard
+    assert sensor_orientation((0.0, -1.0, 0.0)) == 6  # YAW_270, port
+    assert sensor_orientation((1.0, 0.1, 0.0)) == 0  # forward
+    assert sensor_orientation((-1.0, 0.0, 0.0)) == 4  # aft
+    assert sensor_orientation((0.0, 0.0, 1.0)) == 25  # PITCH_270, down
+    assert sensor_orientation((0.0, 0.0, -1.0)) == 24  # PITCH_90, up

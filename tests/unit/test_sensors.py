@@ -151,3 +151,19 @@ def test_battery_sags_under_load():
     assert 0.99 < bat.remaining < 1.0
     with pytest.raises(ValueError):
         BatteryConfig(capacity_ah=0.0)
+
+
+@given(st.lists(st.floats(-30.0, 30.0), min_size=3, max_size=3),
+       st.lists(st.floats(-40.0, 40.0), min_size=3, max_size=3))
+def test_imu_quantization_error_is_half_an_lsb_inside_the_range(force, omega):
+    cfg = QUIET_IMU
+    s = Imu(cfg).measure(force, omega)
+    f, w = np.array(force), np.array(omega)
+    a_max = cfg.accel_max_counts * cfg.accel_lsb
+    g_max = cfg.gyro_max_counts * cfg.gyro_lsb
+    inside_a, inside_g = np.abs(f) < a_max, np.abs(w) < g_max
+    assert np.all(np.abs(s.accel - f)[inside_a] <= cfg.accel_lsb / 2 + 1e-12)
+    assert np.all(np.abs(s.gyro - w)[inside_g] <= cfg.gyro_lsb / 2 + 1e-12)
+    assert np.all(np.abs(s.accel_counts) <= cfg.accel_max_counts)
+    assert np.all(np.abs(s.gyro_counts) <= cfg.gyro_max_counts)
+    assert np.all(np.sign(s.accel_counts)[~inside_a] == np.sign(f)[~inside_a])

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     doc: dict[str, Any] = {
         "format": 1,
-        "name": "tuned",
+        "name": out_path.stem,
         "description": (f"Gains from `rovpilot tune --scenario {scenario.name} --budget "
                         f"{args.budget} --seed {args.seed}`: same search for every "
                         "controller, tuning seeds "

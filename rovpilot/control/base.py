@@ -31,6 +31,11 @@ class PitchSingularityError(RovpilotError, ValueError):
     """A reference or estimate comes too close to pitch +-90 deg (Euler singularity)."""
 
 
+class EstimatePitchError(PitchSingularityError):
+    """The estimated pose is beyond the pitch limit (the vehicle has tipped over, or the
+    estimate diverged); a simulation treats this as a diverged run."""
+
+
 @runtime_checkable
 class Controller(Protocol):
     """What every controller offers (see the module docstring)."""
@@ -121,7 +126,7 @@ class KernelController:
             )
         eta = estimate.eta
         if abs(eta[4]) > self._pitch_limit:
-            raise PitchSingularityError(
+            raise EstimatePitchError(
                 f"{self.name}: estimated pitch {math.degrees(eta[4]):.1f} deg is beyond "
                 f"+-{math.degrees(self._pitch_limit):.0f} deg (Euler singularity at +-90)"
             )

@@ -19,7 +19,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rovpilot.control.base import Controller
+from rovpilot.control.base import Controller, EstimatePitchError
 from rovpilot.sim.metrics import TrackingMetrics, accumulate, new_accumulator
 from rovpilot.typedefs import Reference, StateEstimate
 from rovpilot.vehicle.params import FloatArray
@@ -157,7 +157,11 @@ class ClosedLoop:
                 est = truth
             else:
                 est = self.estimator(t, plant)
-            tau = ctrl.step(t, est, ref)
+            try:
+                tau = ctrl.step(t, est, ref)
+            except EstimatePitchError:
+                diverged_at = t  # tipped over (or the state blew up): a failed run
+                break
             saturated = False
             if self.allocator is not None:
                 res = self.allocator.allocate(tau)

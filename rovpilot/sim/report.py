@@ -42,11 +42,10 @@ def check_bar(results: Sequence[dict[str, Any]]) -> list[BarCheck]:
     others = [n for n in names if n != "mdsmac"]
     for K in Ks:
         md = table[("mdsmac", K)]
-        for metric in ("mse", "mae"):
+        for metric in ("mse", "mae") if others else ():
             for a, axis in enumerate(AXES):
                 losers = [n for n in others if table[(n, K)][metric][a] <= md[metric][a]]
-                best_other = min((table[(n, K)][metric][a], n) for n in others) if others \
-                    else (float("nan"), "-")
+                best_other = min((table[(n, K)][metric][a], n) for n in others)
                 checks.append(BarCheck(
                     f"K={K:g}: MDSMAC lowest {metric.upper()} {axis}", not losers,
                     f"mdsmac {md[metric][a]:.3g} vs best other {best_other[1]} "

@@ -12,7 +12,7 @@ model feedforward cancels the roll restoring moment (about 7.2 N m/rad) with one
 of delay, which acts as negative roll damping of about 7.2 N m/rad x T against the
 vehicle's 0.5 N m s/rad (unstable already at T = 0.1 s, checked). We run the controller
 at 20 Hz (0.05 s) and the plant at 100 Hz (RK4, 0.01 s, K*rand redrawn every plant
-step); a 600 s check with these gains gives the same max errors (within 3 %) at 1 ms,
+step); a 600 s check with these gains gives the same max errors (within 5 %) at 1 ms,
 10 ms and 50 ms control periods.
 """
 
@@ -54,6 +54,9 @@ class Scenario:
     monitor_every: int = 0
     default_gains: str = "default"
     tuning_start: str = "default"
+    perturbation: tuple[float, float, float] | None = None  # mass, added mass, damping
+    noise_eta: tuple[float, float] | None = None  # estimate noise: position m, attitude rad
+    noise_nu: tuple[float, float] = (0.0, 0.0)  # linear m/s, angular rad/s
 
 
 _TABLE2 = dict(duration=20.0, plant_dt=0.001, control_period=0.001,
@@ -65,6 +68,13 @@ SCENARIOS: dict[str, Scenario] = {
         name="paper-table2",
         description="Helix tracking, K*rand disturbance, ideal actuation (paper Table 2)",
         default_gains="tuned", tuning_start="ideal-1khz", **_TABLE2),  # type: ignore[arg-type]
+    "paper-table2-realistic": Scenario(
+        name="paper-table2-realistic",
+        description="paper-table2 with model error (mass +10 %, added mass +20 %, damping "
+                    "-20 %) and noisy state estimates (2 mm, 0.05 deg, 5 mm/s, 0.2 deg/s)",
+        default_gains="tuned-realistic", tuning_start="default", bar=False,
+        perturbation=(0.1, 0.2, -0.2), noise_eta=(0.002, 0.000873),
+        noise_nu=(0.005, 0.00349), **_TABLE2),  # type: ignore[arg-type]
     "paper-table2-thrusters": Scenario(
         name="paper-table2-thrusters",
         description="paper-table2 through 8-thruster allocation and T200 limits (no bar)",
@@ -74,7 +84,7 @@ SCENARIOS: dict[str, Scenario] = {
         description="Strong disturbance K = 100 from eta0 = [0.1, 1, 0, 0, 0, 0] (paper 3.4)",
         duration=20.0, plant_dt=0.001, control_period=0.001,
         eta0=(0.1, 1.0, 0.0, 0.0, 0.0, 0.0), K_values=(100.0,), seeds=(101, 102, 103),
-        tuning_seeds=(1, 2), bar=False, default_gains="tuned", tuning_start="ideal-1khz"),
+        tuning_seeds=(1, 2), bar=False, default_gains="default"),
     "paper-longrun": Scenario(
         name="paper-longrun",
         description="100,000 s helix with the paper's long-run MDSMAC gains, K = 1 (paper 3.5)",
@@ -97,15 +107,23 @@ def build_loop(scenario: Scenario, controller: str, K: float, seed: int,
     """The ``ClosedLoop`` of one case (plant, controller, helix, allocator if needed)."""
     from rovpilot.control import make_controller
     from rovpilot.sim.closed_loop import ClosedLoop
-    from rovpilot.vehicle.disturbance import DisturbanceConfig
+    from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
     from rovpilot.vehicle.loader import load_preset
     from rovpilot.vehicle.model import VehicleModel
     from rovpilot.vehicle.plant import Plant
 
     params = load_preset(scenario.vehicle)
     model = VehicleModel(params)
+    perturbation = None
+    if scenario.perturbation is not None:
+        perturbation = PerturbationConfig(*scenario.perturbation)
     plant = Plant(params, scenario.plant_dt, actuation=scenario.actuation,
-                  disturbance=DisturbanceConfig.paper(K), seed=seed)
+                  disturbance=DisturbanceConfig.paper(K), perturbation=perturbation, seed=seed)
+    estimator = None
+    if scenario.noise_eta is not None:
+        from rovpilot.sim.estimators import NoisyTruth
+
+        estimator = NoisyTruth(scenario.noise_eta, scenario.noise_nu, seed=seed + 7919)
     preset = scenario.gains_override.get(controller, gains)
     ctrl = make_controller(controller, model, preset)
     allocator = None
@@ -114,6 +132,7 @@ def build_loop(scenario: Scenario, controller: str, K: float, seed: int,
 
         allocator = Allocator.from_params(params)
     return ClosedLoop(plant, ctrl, Helix(), allocator=allocator, callback=callback,
+                      estimator=estimator,
                       control_period=scenario.control_period,
                       monitor_every=scenario.monitor_every)
 

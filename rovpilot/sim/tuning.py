@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-SPAN_DECADES = 1.5
+SPAN_DECADES = 2.0
 MAX_RMS_FORCE = 200.0  # N
 MAX_RMS_MOMENT = 200.0  # N m
 GROUPS: tuple[tuple[int, ...], tuple[int, ...]] = ((0, 1, 2), (3, 4, 5))
@@ -47,8 +47,9 @@ class TunedGain:
 TUNING_SPACE: dict[str, tuple[TunedGain, ...]] = {
     "mdsmac": (TunedGain("lambda1", ("lambda_d_max",)), TunedGain("lambda2"),
                TunedGain("k1", ("k1_max", "h_beta")), TunedGain("k2", ("k2_max",)),
-               TunedGain("eps"), TunedGain("gamma1")),
-    "pid": (TunedGain("omega_n"), TunedGain("zeta"), TunedGain("ki_ratio")),
+               TunedGain("eps"), TunedGain("gamma1"), TunedGain("e0"), TunedGain("tau0")),
+    "pid": (TunedGain("omega_n"), TunedGain("zeta"), TunedGain("ki_ratio"),
+            TunedGain("i_max")),
     "smc": (TunedGain("lambda"), TunedGain("k"), TunedGain("k_sw"), TunedGain("boundary")),
     "ntsmc": (TunedGain("beta"), TunedGain("k_s"), TunedGain("k_sw"), TunedGain("boundary")),
     "atsmc": (TunedGain("beta"), TunedGain("k_s"), TunedGain("boundary"), TunedGain("k_bar"),

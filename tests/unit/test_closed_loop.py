@@ -117,3 +117,41 @@ def test_thruster_path_feeds_saturation_back(model: VehicleModel) -> None:
     assert result.metrics.saturation_time > 0.0  # a 3 m step saturates the surge thrusters
     assert max(flags) == 1.0
     assert plant.eta[0] > 0.3  # and it moves towards the goal
+
+
+def test_noisy_estimate_is_seeded_and_has_the_requested_spread(model: VehicleModel) -> None:
+    from rovpilot.sim.estimators import NoisyTruth
+
+    plant = Plant(model.params, 0.01, actuation="ideal")
+    plant.reset([1.0, 2.0, 3.0, 0.1, 0.0, 0.0])
+    a = NoisyTruth((0.01, 0.001), (0.1, 0.01), seed=3)
+    b = NoisyTruth((0.01, 0.001), (0.1, 0.01), seed=3)
+    def draw() -> np.ndarray:
+        est = a(0.0, plant)
+        return np.concatenate([est.eta, est.nu])
+
+    draws = np.array([draw() for _ in range(3000)])
+    first = b(0.0, plant)
+    np.testing.assert_allclose(first.eta, draws[0, :6])  # same seed, same sequence
+    err = draws - np.concatenate([plant.eta, plant.nu])
+    np.testing.assert_allclose(err.std(axis=0)[[0, 3, 6, 9]], [0.01, 0.001, 0.1, 0.01],
+                               rtol=0.1)
+    with pytest.raises(ValueError, match=">= 0"):
+        NoisyTruth((-1.0, 0.0), (0.0, 0.0))
+
+
+class _Flipper(_Runaway):
+    """Rolls and pitches the vehicle over."""
+
+    def step(self, t: float, estimate: StateEstimate, reference: Reference) -> np.ndarray:
+        if abs(estimate.eta[4]) > np.radians(80.0):
+            from rovpilot.control.base import EstimatePitchError
+
+            raise EstimatePitchError("tipped over")
+        return np.array([0.0, 0.0, 0.0, 0.0, 50.0, 0.0])
+
+
+def test_tipping_over_is_a_diverged_run(model: VehicleModel) -> None:
+    plant = Plant(model.params, 0.01, actuation="ideal")
+    result = ClosedLoop(plant, _Flipper(), ConstantPose()).run(30.0)
+    assert result.diverged and result.diverged_at is not None and result.diverged_at < 30.0

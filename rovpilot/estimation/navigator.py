@@ -40,6 +40,7 @@ class EstimatorConfig:
     range_sigma: float = 0.02  # m
     range_min_cosine: float = 0.7  # beam must be this close to a face's normal
     range_gate: float = 1.0  # m, innovations larger than this are rejected as outliers
+    corner_margin: float = 1.0  # m, echoes with two faces this close along the beam are skipped
     max_position_sigma: float = 50.0  # m, beyond this the estimate is invalid
     stale_after: float = 1.0  # s without attitude makes the estimate invalid
 
@@ -133,10 +134,13 @@ class Navigator:
         b = R @ np.asarray(beam_body, dtype=float)
         b /= np.linalg.norm(b)
         origin_offset = R @ np.asarray(offset_body, dtype=float)
-        axis = int(np.argmax(np.abs(b)))
+        origin = np.array([a.p for a in self.axes]) + origin_offset
+        hit = self._face_hit(origin, b)
+        if hit is None:
+            return False
+        axis, face = hit
         if abs(b[axis]) < self.config.range_min_cosine:
             return False
-        face = self.tank.size[axis] if b[axis] > 0.0 else 0.0
         measured = face - distance * b[axis] - origin_offset[axis]
         f = self.axes[axis]
         if abs(measured - f.p) > self.config.range_gate + 3.0 * math.sqrt(f.P00):
@@ -144,6 +148,25 @@ class Navigator:
             return False
         f.update_position(measured, self.config.range_sigma**2)
         return True
+
+    def _face_hit(self, origin: np.ndarray, beam: np.ndarray) -> tuple[int, float] | None:
+        """(axis, coordinate) of the tank face a beam from ``origin`` (NED) hits first, or
+        None when another face is nearly as close (a corner: the echo is ambiguous)."""
+        assert self.tank is not None
+        hits: list[tuple[float, int, float]] = []
+        for axis, upper in enumerate(self.tank.size):
+            if abs(beam[axis]) < 1e-9:
+                continue
+            face = upper if beam[axis] > 0.0 else 0.0
+            t = (face - origin[axis]) / beam[axis]
+            if t > 0.0:
+                hits.append((t, axis, face))
+        if not hits:
+            return None
+        hits.sort()
+        if len(hits) > 1 and hits[1][0] - hits[0][0] < self.config.corner_margin:
+            return None
+        return hits[0][1], hits[0][2]
 
     # --- output ---------------------------------------------------------------------------
     def estimate(self, t: float) -> StateEstimate:

@@ -104,3 +104,33 @@ def test_axis_filter_velocity_update() -> None:
         f.update_velocity(0.5, 0.01**2)
     assert f.v == pytest.approx(0.5, abs=0.01)
     assert f.P00 > 0 and f.P11 > 0 and f.P00 * f.P11 >= f.P01**2
+
+
+def test_echo_is_attributed_to_the_face_the_beam_hits_first() -> None:
+    """Heading 40 deg near the x = 19.5 wall of the cabin: the port-forward diagonal beam
+    hits the x wall, not the y = 0 wall its larger component points at."""
+    from rovpilot.world import cabin
+
+    nav = Navigator(tank=cabin())
+    nav.reset(0.0, [17.0, 5.0, 3.0, 0, 0, 0])
+    yaw = math.radians(40.0)
+    nav.update_attitude(0.01, [0, 0, yaw], [0, 0, 0])
+    beam = (0.0, -1.0, 0.0)  # port: NED direction (sin 40, -cos 40)
+    d = (19.5 - 17.0) / math.sin(yaw)  # the echo from the x wall
+    before = [a.p for a in nav.axes]
+    assert not nav.update_range(0.02, d, beam)  # |b_x| = 0.64 < 0.7: too oblique
+    assert [a.p for a in nav.axes] == pytest.approx(before, abs=1e-6)
+    yaw = math.radians(55.0)  # now the x component dominates and the x wall is hit first
+    nav.update_attitude(0.03, [0, 0, yaw], [0, 0, 0])
+    d = (19.5 - 17.2) / math.sin(yaw)  # truly 0.2 m further along x
+    assert nav.update_range(0.04, d, beam)
+    assert nav.axes[0].p > 17.0 and nav.axes[1].p == pytest.approx(5.0, abs=1e-3)
+
+
+def test_corner_echo_is_skipped() -> None:
+    from rovpilot.world import cabin
+
+    nav = Navigator(tank=cabin())
+    nav.reset(0.0, [18.5, 1.0, 3.0, 0, 0, 0])
+    nav.update_attitude(0.01, [0, 0, math.radians(45.0)], [0, 0, 0])  # port beam -> corner
+    assert not nav.update_range(0.02, 1.41, (0.0, -1.0, 0.0))

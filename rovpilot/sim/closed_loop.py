@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rovpilot.control.base import Controller, EstimatePitchError
 from rovpilot.sim.metrics import TrackingMetrics, accumulate, new_accumulator
@@ -67,6 +67,7 @@ class StepRecord:
     tau: FloatArray
     command: FloatArray
     saturated: bool
+    thruster_flags: NDArray[np.bool_] | None = None  # per thruster at a limit (allocation)
 
 
 StepCallback = Callable[[StepRecord, PlantLike, Controller], None]
@@ -163,16 +164,19 @@ class ClosedLoop:
                 diverged_at = t  # tipped over (or the state blew up): a failed run
                 break
             saturated = False
+            flags = None
             if self.allocator is not None:
                 res = self.allocator.allocate(tau)
                 command = res.thrust
-                saturated = bool(np.any(res.saturated))
-                ctrl.notify_saturation(res.saturated)
+                flags = res.saturated
+                saturated = bool(np.any(flags))
+                ctrl.notify_saturation(flags)
             else:
                 command = tau
             worst = accumulate(acc, plant.eta, ref.eta, tau, saturated)
             if self.callback is not None:
-                self.callback(StepRecord(t, est, ref, tau, command, saturated), plant, ctrl)
+                self.callback(StepRecord(t, est, ref, tau, command, saturated, flags),
+                              plant, ctrl)
             if self.monitor_every and k % self.monitor_every == 0:
                 _update_extremes(extremes, ctrl.internal_state())
             if not worst <= DIVERGENCE_LIMIT_M or not math.isfinite(float(tau.sum())):

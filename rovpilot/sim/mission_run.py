@@ -149,25 +149,12 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
                           truth=(plant_.eta, plant_.nu), tau=step.tau,
                           tau_achieved=plant_.tau_applied, thrust=step.command,
                           pwm=t200.pwm_from_thrust(thrust, voltage),
-                          saturated=allocator_flags(step), internal=ctrl.internal_state(),
+                          saturated=step.thruster_flags, internal=ctrl.internal_state(),
                           timing=(period, 0.0, 0.0, 0.0))
         if progress is not None and k % report_every == 0:
             progress(k / steps_total)
 
-    last_flags: dict[str, Any] = {}
-
-    def allocator_flags(step: StepRecord) -> list[bool]:
-        return last_flags.get("flags", [step.saturated] * params.thrusters.count)
-
-    class _FlaggingAllocator:
-        """The allocator, remembering the last saturation flags for the log."""
-
-        def allocate(self, tau: np.ndarray) -> Any:
-            res = allocator.allocate(tau)
-            last_flags["flags"] = [bool(s) for s in res.saturated]
-            return res
-
-    loop = ClosedLoop(plant, controller, trajectory, allocator=_FlaggingAllocator(),
+    loop = ClosedLoop(plant, controller, trajectory, allocator=allocator,
                       estimator=estimator, callback=on_step, control_period=period)
     collision: CollisionError | None = None
     result: RunResult | None = None

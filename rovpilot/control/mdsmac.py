@@ -23,7 +23,7 @@ import numpy as np
 
 from rovpilot.control.base import KernelController
 from rovpilot.control.sliding import integrate_bounded, projected_rate, sat
-from rovpilot.control.terms import kinematics, matvec, reference_velocity_tau, tracking_error
+from rovpilot.control.terms import reference_velocity_tau, tracking_state
 from rovpilot.vehicle.params import FloatArray
 
 GAIN_NAMES: tuple[str, ...] = (
@@ -72,17 +72,15 @@ def mdsmac_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu
     J = np.empty((6, 6))
     Jinv = np.empty((6, 6))
     Jdot = np.empty((6, 6))
-    kinematics(eta, nu, J, Jinv, Jdot)
     e = np.empty(6)
-    tracking_error(eta, eta_d, e)
-    eta_dot = np.empty(6)
-    matvec(J, nu, eta_dot)
+    e_dot = np.empty(6)
+    tracking_state(eta, nu, eta_d, eta_d_dot, J, Jinv, Jdot, e, e_dot)
     eta_r_dot = np.empty(6)
     a_r = np.empty(6)
     ned = np.empty(6)
     rates = np.empty((5, 6))
     for i in range(6):
-        edot = eta_d_dot[i] - eta_dot[i]
+        edot = e_dot[i]
         ei = e[i]
         a1 = S[S_A1, i]
         ld = S[S_LD, i]

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from rovpilot.control.base import KernelController
-from rovpilot.control.terms import kinematics, matvec, matvec_t, restoring, tracking_error
+from rovpilot.control.terms import matvec_t, restoring, tracking_state
 from rovpilot.vehicle.params import FloatArray
 
 GAIN_NAMES: tuple[str, ...] = ("omega_n", "zeta", "ki_ratio", "i_max")
@@ -30,14 +30,12 @@ def pid_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu: F
     J = np.empty((6, 6))
     Jinv = np.empty((6, 6))
     Jdot = np.empty((6, 6))
-    kinematics(eta, nu, J, Jinv, Jdot)
     e = np.empty(6)
-    tracking_error(eta, eta_d, e)
-    eta_dot = np.empty(6)
-    matvec(J, nu, eta_dot)
+    e_dot = np.empty(6)
+    tracking_state(eta, nu, eta_d, eta_d_dot, J, Jinv, Jdot, e, e_dot)
     ned = np.empty(6)
     for i in range(6):
-        edot = eta_d_dot[i] - eta_dot[i]
+        edot = e_dot[i]
         ki = G[ROW_KI, i]
         integ = S[0, i]
         ned[i] = G[ROW_KP, i] * e[i] + ki * integ + G[ROW_KD, i] * edot

@@ -18,7 +18,7 @@ import numpy as np
 
 from rovpilot.control.base import KernelController
 from rovpilot.control.sliding import integrate_bounded, projected_rate, sat, sig
-from rovpilot.control.terms import kinematics, matvec, reference_velocity_tau, tracking_error
+from rovpilot.control.terms import reference_velocity_tau, tracking_state
 from rovpilot.vehicle.params import FloatArray
 
 NTSMC_GAINS: tuple[str, ...] = ("beta", "gamma", "k_s", "k_sw", "boundary")
@@ -35,16 +35,17 @@ def terminal_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray,
     J = np.empty((6, 6))
     Jinv = np.empty((6, 6))
     Jdot = np.empty((6, 6))
-    kinematics(eta, nu, J, Jinv, Jdot)
     e = np.empty(6)
-    tracking_error(eta, eta_d, e)
-    eta_dot = np.empty(6)
-    matvec(J, nu, eta_dot)
+    e_dot = np.empty(6)
+    tracking_state(eta, nu, eta_d, eta_d_dot, J, Jinv, Jdot, e, e_dot)
+    eta_dot = np.empty(6)  # J nu: inverse dynamics uses eta_r_dot = eta_dot
+    for i in range(6):
+        eta_dot[i] = eta_d_dot[i] - e_dot[i]
     a_cmd = np.empty(6)
     zero = np.zeros(6)
     d = 1 if adaptive else 0
     for i in range(6):
-        edot = eta_d_dot[i] - eta_dot[i]
+        edot = e_dot[i]
         beta, gam = G[G_BETA, i], G[G_GAMMA, i]
         s = e[i] + beta * sig(edot, gam)
         k_sw = S[0, i] if adaptive else G[G_KSW, i]

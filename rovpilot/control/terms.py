@@ -216,3 +216,16 @@ def reference_velocity_tau(
     matvec_t(J, ned_term, tmp)
     for i in range(6):
         tau[i] += tmp[i]
+
+
+@numba.njit(cache=True)
+def tracking_state(eta: FloatArray, nu: FloatArray, eta_d: FloatArray,
+                   eta_d_dot: FloatArray, J: FloatArray, Jinv: FloatArray, Jdot: FloatArray,
+                   e: FloatArray, e_dot: FloatArray) -> None:
+    """The start of every controller step: J(eta), J^-1, J_dot into J, Jinv, Jdot; the NED
+    tracking error e = eta_d - eta (angles wrapped) and its rate e_dot = eta_d_dot - J nu."""
+    kinematics(eta, nu, J, Jinv, Jdot)
+    tracking_error(eta, eta_d, e)
+    matvec(J, nu, e_dot)
+    for i in range(6):
+        e_dot[i] = eta_d_dot[i] - e_dot[i]

@@ -133,10 +133,18 @@ class DisturbanceGenerator:
         self._index += 1
         return row
 
+    def take(self, count: int) -> FloatArray:
+        """The next ``count`` rows as a (count, 6) array: a view into the current block
+        when they lie in it (valid until the next call), else a copy across blocks."""
+        if self._index >= _BLOCK:
+            self._refill()
+        end = self._index + count
+        if end <= _BLOCK:
+            rows = self._block[self._index : end]
+            self._index = end
+            return rows
+        rows = np.empty((count, 6))
+        for i in range(count):
+            rows[i] = self.next()
+        return rows
 
-def take_rows(gen: DisturbanceGenerator, count: int) -> FloatArray:
-    """The next ``count`` disturbance rows as a (count, 6) array."""
-    rows = np.empty((count, 6))
-    for i in range(count):
-        rows[i] = gen.next()
-    return rows

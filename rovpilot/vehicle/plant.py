@@ -24,7 +24,6 @@ from rovpilot.vehicle.disturbance import (
     DisturbanceConfig,
     DisturbanceGenerator,
     PerturbationConfig,
-    take_rows,
 )
 from rovpilot.vehicle.model import VehicleModel
 from rovpilot.vehicle.params import FloatArray, VehicleParams
@@ -198,18 +197,13 @@ class Plant(_PlantBase):
         self._P = pack_params(self.params, self.disturbance_config.current_ned,
                               self._voltage, ideal=self.ideal)
         self._out = np.zeros(kernels.OUT_SIZE)
-        self._block = np.zeros((1, 6))
 
     def _voltage_changed(self) -> None:
         if not self.ideal:
             set_voltage(self._P, self._voltage)
 
     def _run(self, cmd: FloatArray, steps: int) -> None:
-        if steps == 1:
-            self._block[0] = self._disturbance.next()
-            rows = self._block
-        else:
-            rows = take_rows(self._disturbance, steps)
+        rows = self._disturbance.take(steps)
         kernels.rk4_steps(self._P, self.x, cmd, rows, self.dt, steps, self.ideal, self._out)
         out = self._out
         self.tau_disturbance[:] = rows[-1]

@@ -40,7 +40,7 @@ class EstimatorConfig:
     range_sigma: float = 0.02  # m
     range_min_cosine: float = 0.7  # beam must be this close to a face's normal
     range_gate: float = 1.0  # m, innovations larger than this are rejected as outliers
-    corner_margin: float = 1.0  # m, echoes with two faces this close along the beam are skipped
+    range_angle_margin: float = 0.035  # rad, heading error an echo must tolerate (2 deg)
     max_position_sigma: float = 50.0  # m, beyond this the estimate is invalid
     stale_after: float = 1.0  # s without attitude makes the estimate invalid
 
@@ -151,22 +151,30 @@ class Navigator:
 
     def _face_hit(self, origin: np.ndarray, beam: np.ndarray) -> tuple[int, float] | None:
         """(axis, coordinate) of the tank face a beam from ``origin`` (NED) hits first, or
-        None when another face is nearly as close (a corner: the echo is ambiguous)."""
+        None when the echo is ambiguous: another face lies so close to the beam at that
+        range that a heading error of ``range_angle_margin`` would let the beam hit it
+        first (corners, and a long beam grazing the wall the vehicle runs along)."""
         assert self.tank is not None
-        hits: list[tuple[float, int, float]] = []
-        for axis, upper in enumerate(self.tank.size):
+        size = self.tank.size
+        best: tuple[float, int, float] | None = None
+        for axis in range(3):
             if abs(beam[axis]) < 1e-9:
                 continue
-            face = upper if beam[axis] > 0.0 else 0.0
+            face = size[axis] if beam[axis] > 0.0 else 0.0
             t = (face - origin[axis]) / beam[axis]
-            if t > 0.0:
-                hits.append((t, axis, face))
-        if not hits:
+            if t > 0.0 and (best is None or t < best[0]):
+                best = (t, axis, face)
+        if best is None:
             return None
-        hits.sort()
-        if len(hits) > 1 and hits[1][0] - hits[0][0] < self.config.corner_margin:
-            return None
-        return hits[0][1], hits[0][2]
+        t, axis, face = best
+        slack = t * math.tan(self.config.range_angle_margin)
+        for other in range(3):
+            if other == axis:
+                continue
+            c = origin[other] + t * beam[other]
+            if min(c, size[other] - c) < slack:
+                return None
+        return axis, face
 
     # --- output ---------------------------------------------------------------------------
     def estimate(self, t: float) -> StateEstimate:

@@ -72,3 +72,14 @@ def format_table(r: dict[str, Any]) -> str:
             f"{n} {_f(v)}" for n, v in zip(("x", "y", "z", "roll", "pitch", "yaw"), est["mae"],
                                            strict=True)))
     return "\n".join(out)
+
+
+def json_safe(obj: object) -> object:
+    """The result with NaN/inf replaced by null (strict JSON)."""
+    if isinstance(obj, float):
+        return obj if obj == obj and abs(obj) != float("inf") else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj

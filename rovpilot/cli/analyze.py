@@ -37,7 +37,7 @@ def _hours(text: str | None) -> list[float] | None:
 
 def run(args: argparse.Namespace) -> int:
     from rovpilot.analysis.run import AnalysisError, analyze_run
-    from rovpilot.analysis.table import format_table
+    from rovpilot.analysis.table import format_table, json_safe
     from rovpilot.record.reader import LogReadError
 
     try:
@@ -55,18 +55,7 @@ def run(args: argparse.Namespace) -> int:
         for p in write_plots(series, result, args.plot):
             print(f"wrote {p}", file=sys.stderr)
     if args.json:
-        print(json.dumps(_finite(result)))
+        print(json.dumps(json_safe(result)))
     else:
         print(format_table(result))
     return 0
-
-
-def _finite(obj: object) -> object:
-    """The result with NaN/inf replaced by null (strict JSON)."""
-    if isinstance(obj, float):
-        return obj if obj == obj and abs(obj) != float("inf") else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj

@@ -62,8 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from rovpilot.analysis.run import analyze_run
-    from rovpilot.analysis.table import format_table
-    from rovpilot.cli.analyze import _finite
+    from rovpilot.analysis.table import format_table, json_safe
     from rovpilot.exceptions import ConfigError
     from rovpilot.mission import MissionError, load_mission
     from rovpilot.sim.mission_run import FlightOptions, fly_mission
@@ -128,13 +127,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"FAILED: diverged at t = {flight.run.diverged_at:.2f} s", file=sys.stderr)
     if not flight.log_paths:
         summary = flight.run.summary() if flight.run is not None else {}
-        print(json.dumps(_finite(summary)) if args.json else summary)
+        print(json.dumps(json_safe(summary), indent=None if args.json else 2))
         return 0 if flight.collision is None else 1
     for path in flight.log_paths:
         print(f"log: {path}", file=sys.stderr)
     if flight.dropped:
         print(f"warning: the recorder dropped {flight.dropped} samples", file=sys.stderr)
     result, _ = analyze_run(flight.log_paths, progress=False)
-    print(json.dumps(_finite(result)) if args.json else format_table(result))
+    print(json.dumps(json_safe(result)) if args.json else format_table(result))
     failed = flight.collision is not None or (flight.run is not None and flight.run.diverged)
     return 1 if failed else 0

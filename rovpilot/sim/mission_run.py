@@ -70,10 +70,8 @@ class FlightResult:
 def hull_extent(eta: np.ndarray, size: tuple[float, float, float]) -> tuple[float, float, float]:
     """Half-extents (m) along the NED axes of the vehicle's bounding box (L, W, H) rotated
     to attitude ``eta``: e_i = sum_j |R_ij| h_j."""
-    R = Rzyx(float(eta[3]), float(eta[4]), float(eta[5]))
-    h = (size[0] / 2.0, size[1] / 2.0, size[2] / 2.0)
-    return tuple(abs(R[i, 0]) * h[0] + abs(R[i, 1]) * h[1] + abs(R[i, 2]) * h[2]
-                 for i in range(3))  # type: ignore[return-value]
+    A = np.abs(Rzyx(float(eta[3]), float(eta[4]), float(eta[5]))) @ (np.asarray(size) / 2.0)
+    return float(A[0]), float(A[1]), float(A[2])
 
 
 def wall_contact(tank: Tank, eta: np.ndarray, size: tuple[float, float, float]) -> str | None:
@@ -136,7 +134,6 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
     steps_total = max(1, round(duration / period))
     report_every = max(1, steps_total // 200)
     counter = itertools.count()
-    voltage = params.thrusters.voltage
 
     def on_step(step: StepRecord, plant_: Any, ctrl: Any) -> None:
         k = next(counter)
@@ -148,7 +145,7 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
             loop_rec.step(round(step.t * 1e9), reference=step.reference, estimate=step.estimate,
                           truth=(plant_.eta, plant_.nu), tau=step.tau,
                           tau_achieved=plant_.tau_applied, thrust=step.command,
-                          pwm=t200.pwm_from_thrust(thrust, voltage),
+                          pwm=t200.pwm_from_thrust(thrust, plant_.voltage),
                           saturated=step.thruster_flags, internal=ctrl.internal_state(),
                           timing=(period, 0.0, 0.0, 0.0))
         if progress is not None and k % report_every == 0:

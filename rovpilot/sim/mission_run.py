@@ -160,9 +160,9 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
     except CollisionError as exc:
         collision = exc
     finally:
+        t_end = collision.t if collision is not None else (
+            result.duration if result is not None else 0.0)
         if recorder is not None:
-            t_end = collision.t if collision is not None else (
-                result.duration if result is not None else 0.0)
             t_ns = round(t_end * 1e9)
             if collision is not None:
                 recorder.write(tp.EVENTS, t_ns, msg.Event(t_end, "collision", collision.detail))
@@ -178,6 +178,5 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
         log_paths=list(recorder.paths) if recorder is not None else [],
         collision=collision,
         dropped=recorder.dropped if recorder is not None else 0,
-        duration=collision.t if collision is not None else (
-            result.duration if result is not None else 0.0),
+        duration=t_end,
     )

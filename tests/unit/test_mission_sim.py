@@ -100,3 +100,19 @@ def test_wall_contact_geometry() -> None:
     assert "y = 0 wall" in (wall_contact(tank, [5.0, 0.3, 5.0, 0, 0, 1.5708], size) or "")
     assert "floor" in (wall_contact(tank, [5.0, 5.0, 14.3, 0, 0, 0], size) or "")
     assert wall_contact(tank, [5.0, 5.0, -0.5, 0, 0, 0], size) is None  # surfaced
+
+
+def test_sim_without_log_prints_the_loop_summary(short_line: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["sim", str(short_line), "--log", "none", "--json", "--no-progress",
+                 "--disturbance", "paper", "--K", "5", "--estimator", "truth",
+                 "--perturb", "0", "--sonars", "none"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    summary = json.loads(out.out)
+    assert not summary["diverged"] and max(summary["mae"]) < 0.05, summary
+
+
+def test_bad_options_are_reported(short_line: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", str(short_line), "--log", "none", "--sonars", "upward"]) == 2
+    assert "unknown sonar mounting 'upward'" in capsys.readouterr().err

@@ -15,6 +15,7 @@ import math
 import numba
 import numpy as np
 
+from rovpilot.vehicle.kernels import rotation_zyx
 from rovpilot.vehicle.model import VehicleModel
 from rovpilot.vehicle.params import FloatArray
 
@@ -69,22 +70,13 @@ def kinematics(eta: FloatArray, nu: FloatArray, J: FloatArray, Jinv: FloatArray,
     phi, theta, psi = eta[3], eta[4], eta[5]
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
     tth = sth / cth
     for i in range(6):
         for j in range(6):
             J[i, j] = 0.0
             Jinv[i, j] = 0.0
             Jdot[i, j] = 0.0
-    J[0, 0] = cpsi * cth
-    J[0, 1] = -spsi * cphi + cpsi * sth * sphi
-    J[0, 2] = spsi * sphi + cpsi * cphi * sth
-    J[1, 0] = spsi * cth
-    J[1, 1] = cpsi * cphi + sphi * sth * spsi
-    J[1, 2] = -cpsi * sphi + sth * spsi * cphi
-    J[2, 0] = -sth
-    J[2, 1] = cth * sphi
-    J[2, 2] = cth * cphi
+    rotation_zyx(phi, theta, psi, J[:3, :3])
     J[3, 3] = 1.0
     J[3, 4] = sphi * tth
     J[3, 5] = cphi * tth

@@ -54,8 +54,9 @@ def packed_size(n_thrusters: int) -> int:
     return O_B + 6 * n_thrusters
 
 
-@numba.njit(cache=True, fastmath=False)
-def _rot(phi: float, theta: float, psi: float, R: FloatArray) -> None:
+@numba.njit(cache=True)
+def rotation_zyx(phi: float, theta: float, psi: float, R: FloatArray) -> None:
+    """Write Rzyx(phi, theta, psi) (body -> NED, as ``gnc.Rzyx``) into the 3x3 ``R``."""
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
     cpsi, spsi = math.cos(psi), math.sin(psi)
@@ -150,7 +151,7 @@ def derivative(
     n = int(P[O_N])
     phi, theta, psi = x[3], x[4], x[5]
     R = np.empty((3, 3))
-    _rot(phi, theta, psi, R)
+    rotation_zyx(phi, theta, psi, R)
     nu = x[6:12]
     # eta_dot = J(eta) nu
     for i in range(3):

@@ -32,9 +32,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--estimator", choices=("sensors", "truth"), default="sensors",
                    help="sensors: IMU, attitude, depth and sonars through the navigator "
                         "(default); truth: perfect state")
-    p.add_argument("--sonars", default="port,forward",
+    p.add_argument("--sonars", default="port,forward,aft",
                    help="sonar mountings, comma-separated from forward, aft, port, "
-                        "starboard, or 'none' (default port,forward)")
+                        "starboard, or 'none' (default port,forward,aft)")
     p.add_argument("--no-dvl", dest="dvl", action="store_false",
                    help="fly without the DVL-like velocity source (IMU, depth and sonars only: "
                         "along-track position then drifts where no sonar reaches a wall)")

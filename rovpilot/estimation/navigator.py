@@ -40,7 +40,7 @@ class EstimatorConfig:
     range_sigma: float = 0.02  # m
     range_min_cosine: float = 0.7  # beam must be this close to a face's normal
     range_gate: float = 1.0  # m, innovations larger than this are rejected as outliers
-    range_angle_margin: float = 0.035  # rad, heading error an echo must tolerate (2 deg)
+    range_angle_margin: float = 0.087  # rad (5 deg): heading error plus half the beam width
     max_position_sigma: float = 50.0  # m, beyond this the estimate is invalid
     stale_after: float = 1.0  # s without attitude makes the estimate invalid
 

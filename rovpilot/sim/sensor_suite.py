@@ -49,7 +49,7 @@ class SensorSetup:
 
     depth_rate: float = 10.0
     sonar_rate: float = 10.0
-    sonars: tuple[str, ...] = ("port", "forward")
+    sonars: tuple[str, ...] = ("port", "forward", "aft")
     dvl: bool = True
     heading_walk: float = 1e-4
 

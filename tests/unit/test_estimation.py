@@ -138,7 +138,7 @@ def test_corner_echo_is_skipped() -> None:
 
 def test_beam_grazing_the_wall_alongside_is_skipped() -> None:
     """0.5 m from the y = 0 wall, a forward sonar's 18 m echo from the end wall could as
-    well come from the side wall with a 2 deg heading error: it must not fix x."""
+    well come from the side wall with a few degrees of heading error: it must not fix x."""
     from rovpilot.world import cabin
 
     nav = Navigator(tank=cabin())
@@ -146,7 +146,7 @@ def test_beam_grazing_the_wall_alongside_is_skipped() -> None:
     nav.update_attitude(0.01, [0, 0, 0.0], [0, 0, 0])
     assert not nav.update_range(0.02, 17.6, (1.0, 0.0, 0.0))  # truly the side wall
     assert nav.axes[0].p == pytest.approx(1.2, abs=1e-6)
-    nav.reset(0.0, [12.0, 0.5, 13.0, 0, 0, 0])  # 7.5 m from the end wall: unambiguous
+    nav.reset(0.0, [15.5, 0.5, 13.0, 0, 0, 0])  # 4 m from the end wall: unambiguous
     nav.update_attitude(0.01, [0, 0, 0.0], [0, 0, 0])
-    assert nav.update_range(0.02, 7.45, (1.0, 0.0, 0.0))
-    assert 12.005 < nav.axes[0].p < 12.05  # pulled towards 19.5 - 7.45 = 12.05
+    assert nav.update_range(0.02, 3.95, (1.0, 0.0, 0.0))
+    assert 15.505 < nav.axes[0].p < 15.55  # pulled towards 19.5 - 3.95 = 15.55

@@ -174,7 +174,21 @@ class Leaf(Node):
         return 0.0
 
 
-class Move(Leaf):
+class PathLeaf(Leaf):
+    """A leaf that moves the vehicle's position along a path with a speed ``profile``."""
+
+    profile: TrapezoidProfile
+
+    @property
+    def length(self) -> float:
+        return self.profile.distance
+
+    @property
+    def peak_speed(self) -> float:
+        return self.profile.peak
+
+
+class Move(PathLeaf):
     """Straight move from ``start`` to ``end`` (positions; yaw fixed at ``start``'s)."""
 
     def __init__(self, field: str, kind: str, label: str, start: Pose, end: Pose,
@@ -200,16 +214,8 @@ class Move(Leaf):
                                (self.end[2] - self.start[2]) * scale, self.start[3] + off[3])
         return _peaks([body])
 
-    @property
-    def length(self) -> float:
-        return self.profile.distance
 
-    @property
-    def peak_speed(self) -> float:
-        return self.profile.peak
-
-
-class ArcMove(Leaf):
+class ArcMove(PathLeaf):
     """Arc (helix if ``dz`` != 0) about (cx, cy) from polar angle ``theta0`` sweeping
     ``sweep`` rad (+ = clockwise from above); yaw follows the tangent if ``follow``."""
 
@@ -280,14 +286,6 @@ class ArcMove(Leaf):
                                           horizontal * math.sin(direction),
                                           self.dz * peak, yaw))
         return _peaks(bodies)
-
-    @property
-    def length(self) -> float:
-        return self.profile.distance
-
-    @property
-    def peak_speed(self) -> float:
-        return self.profile.peak
 
 
 class YawTurn(Leaf):

@@ -17,7 +17,6 @@ from rovpilot import __version__
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
-    "run",
     "sim",
     "mission",
     "compare",
@@ -38,13 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"rovpilot {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"rovpilot.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"rovpilot.cli.{name}":
-                continue  # command not built yet
-            raise
-        module.register(subparsers)
+        importlib.import_module(f"rovpilot.cli.{name}").register(subparsers)
     return parser
 
 

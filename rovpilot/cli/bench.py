@@ -15,12 +15,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser = subparsers.add_parser("bench", help="run a speed benchmark")
     inner = parser.add_subparsers(dest="bench", metavar="NAME", required=True)
     for name in BENCHMARKS:
-        try:
-            module = importlib.import_module(f"rovpilot.bench.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"rovpilot.bench.{name}":
-                continue
-            raise
+        module = importlib.import_module(f"rovpilot.bench.{name}")
         sub = inner.add_parser(name, help=(module.__doc__ or "").strip().splitlines()[0])
         sub.add_argument("--json", action="store_true", help="print one JSON object")
         module.add_arguments(sub)

@@ -22,9 +22,9 @@ from firmware_sim.options import SimOptions
 from firmware_sim.params import ParameterStore, default_specs
 from firmware_sim.streams import StreamSchedule
 from firmware_sim.telemetry import Telemetry
-from firmware_sim.transport import Hub, Link, MavFactory
 from firmware_sim.vehicle_sim import VehicleSim
 from firmware_sim.world import load_world
+from rovpilot.link.transport import Hub, Link, MavFactory
 
 MAX_LAG_S = 1.0  # real-time mode: wall lag beyond which the schedule is re-based
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from firmware_sim.transport import encode_frame
+from rovpilot.link.transport import encode_frame
 
 GCS_SYSID = 255
 IGNORE_LOW = 65535  # channels 1-8: ignore

@@ -262,7 +262,7 @@ def test_rc_overrides_follow_ardusub_rules(batches, override_time):
 @given(st.integers(0, 2**32 - 1), st.floats(-4.0, 4.0), st.integers(0, 255),
        st.lists(st.integers(0, 65535), min_size=16, max_size=16))
 def test_fast_framing_is_byte_identical_to_pymavlink(stamp, angle, seq, pwm):
-    from firmware_sim.transport import encode_frame
+    from rovpilot.link.transport import encode_frame
 
     msgs = [
         mavlink.MAVLink_attitude_message(stamp, angle, -angle, 0.0, 0.0, 0.0, 0.0),

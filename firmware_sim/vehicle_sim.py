@@ -31,12 +31,11 @@ from rovpilot.sensors import (
     Rangefinder,
     specific_force_body,
 )
+from rovpilot.vehicle.esc import thrust_from_pulses
 from rovpilot.vehicle.params import VehicleParams
 
 FloatArray = NDArray[np.float64]
 
-#: Pulses shorter than this are "no pulse": the ESC stops the thruster.
-MIN_VALID_PULSE_US = 800
 #: A flat battery still gives the thruster model a positive supply voltage (V).
 MIN_PLANT_VOLTAGE = 1.0
 
@@ -50,15 +49,6 @@ class Collision:
 
 
 _FACES = ("wall x=0", "wall x=length", "wall y=0", "wall y=width", "surface", "floor")
-
-
-def thrust_from_pulses(pulses: FloatArray, voltage: float) -> FloatArray:
-    """Thrust (N) of each T200 for ESC pulse widths (us); 0 (no pulse) gives 0 N."""
-    from rovpilot.vehicle import t200
-
-    valid = pulses >= MIN_VALID_PULSE_US
-    thrust = np.asarray(t200.thrust_from_pwm(np.where(valid, pulses, 1500.0), voltage))
-    return np.where(valid, thrust, 0.0)
 
 
 class _LazySensor:

@@ -1,6 +1,7 @@
 """MAVLink transports on one non-blocking selectors loop, endpoints in pymavlink's spelling:
 
 - ``tcpin:HOST:PORT`` a TCP server accepting several clients (port 0: pick a free one);
+- ``tcp:HOST:PORT`` a TCP client connecting to a server (the companion's way to ArduSub SITL);
 - ``udpin:HOST:PORT`` (alias ``udp:``) bind and answer the last sender;
 - ``udpout:HOST:PORT`` send to a fixed address (and read its replies);
 - ``pty`` a pseudo-terminal pair: firmware_sim holds the master, prints the slave path;
@@ -304,6 +305,8 @@ class Hub:
         kind, _, rest = endpoint.partition(":")
         if endpoint == "pty":
             desc = self._open_pty()
+        elif kind == "tcp":
+            desc = self._open_tcp_client(*_host_port(endpoint, rest))
         elif kind == "tcpin":
             desc = self._open_tcp_server(*_host_port(endpoint, rest))
         elif kind in ("udpin", "udp"):
@@ -321,7 +324,7 @@ class Hub:
         elif kind == "serial" or endpoint.startswith("/dev/"):
             desc = self._open_serial(rest if kind == "serial" else endpoint)
         else:
-            raise ValueError(f"endpoint {endpoint!r}: unknown kind (tcpin:, udpin:, udpout:, "
+            raise ValueError(f"endpoint {endpoint!r}: unknown kind (tcp:, tcpin:, udpin:, udpout:, "
                              "pty, serial:DEVICE[:BAUD] or DEVICE[,BAUD])")
         self.descriptions.append(desc)
         return desc
@@ -335,6 +338,16 @@ class Hub:
         self.listeners.append(sock)
         self.selector.register(sock, selectors.EVENT_READ, None)
         return f"tcpin:{host}:{sock.getsockname()[1]}"
+
+    def _open_tcp_client(self, host: str, port: int, timeout: float = 5.0) -> str:
+        try:
+            sock = socket.create_connection((host, port), timeout=timeout)
+        except OSError as exc:
+            raise ConnectionError(f"tcp:{host}:{port}: cannot connect ({exc.strerror or exc})"
+                                  ) from exc
+        desc = f"tcp:{host}:{port}"
+        self._add(SocketLink(desc, self.factory.make(), sock))
+        return desc
 
     def _open_pty(self) -> str:
         master, slave = os.openpty()

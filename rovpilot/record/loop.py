@@ -92,14 +92,18 @@ class LoopRecorder:
         thrust: Sequence[float] | None = None, pwm: Sequence[float] | None = None,
         saturated: Sequence[bool] | None = None, internal: dict[str, Any] | None = None,
         timing: tuple[float, float, float, float] | None = None,
+        output: tuple[Sequence[float], Sequence[float]] | None = None,
     ) -> None:
         """Record one control step at vehicle time ``t_ns``.
 
         ``reference``: ``rovpilot.typedefs.Reference``; ``estimate``: ``StateEstimate``;
         ``truth``: (eta, nu) of the simulator; ``tau``/``tau_achieved``: body wrench;
-        ``thrust`` (N) / ``pwm`` (us) / ``saturated`` per thruster; ``internal``: the
-        controller's ``internal_state()``; ``timing``: (period, jitter, telemetry_age,
-        compute) in s.
+        ``thrust`` (N) / ``pwm`` (us) / ``saturated`` per thruster: what the controller
+        commanded (/thrusters/command); ``output``: (thrust N, pwm us) of what the ESCs
+        actually get and give (/thrusters/output: SERVO_OUTPUT_RAW on a vehicle, the
+        lagged plant thrust in simulation); ``internal``: the controller's
+        ``internal_state()``; ``timing``: (period, jitter, telemetry_age, compute) in s,
+        measured by the daemon (absent in process, where nothing is measured).
         """
         k, self._k = self._k, self._k + 1
         if k % self.every:
@@ -123,6 +127,8 @@ class LoopRecorder:
         if thrust is not None:
             rec.write(tp.THRUSTER_COMMAND, t_ns, m.Thrusters(
                 t, thrust, [] if pwm is None else pwm, flags))
+        if output is not None:
+            rec.write(tp.THRUSTER_OUTPUT, t_ns, m.Thrusters(t, output[0], output[1]))
         if internal is not None:
             rec.write(tp.CONTROL_INTERNAL, t_ns, m.ControllerState.from_internal(
                 t, self.controller, internal, flags))

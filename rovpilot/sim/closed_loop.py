@@ -1,12 +1,13 @@
 """The in-process closed loop: plant + (optional) estimator + controller + (optional)
 allocation, at a fixed control period that is a whole number of plant steps.
 
-Per control period, at plant time t: reference r = trajectory.sample(t); estimate (truth
-by default, or ``estimator(t, plant)``); tau = controller.step(t, estimate, r); with an
-allocator, thrusts = allocate(tau) and the saturation flags go back to the controller,
-otherwise tau drives an ideal-actuation plant; metrics accumulate; the optional
-``callback`` sees the step (the recorder hook of ``rovpilot sim``); the plant advances one
-control period holding the command. No I/O, no clocks.
+Per control period, at plant time t: estimate (truth by default, or ``estimator(t,
+plant)``); then ``rovpilot.pilot.ControlStep``, the chain the daemon runs too: reference,
+controller, and with an allocator the thrusts, supply limit, saturation flags back to the
+controller and integer PWM, which the plant turns back into thrust through the ESC model
+(``rovpilot.vehicle.esc``); without one, tau drives an ideal-actuation plant. Metrics
+accumulate; the optional ``callback`` sees the step (the recorder hook of ``rovpilot
+sim``); the plant advances one control period holding the command. No I/O, no clocks.
 """
 
 from __future__ import annotations
@@ -20,20 +21,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rovpilot.control.base import Controller, EstimatePitchError
+from rovpilot.pilot.step import ControlStep, StepOutput, Trajectory
 from rovpilot.sim.metrics import TrackingMetrics, accumulate, new_accumulator
 from rovpilot.typedefs import Reference, StateEstimate
+from rovpilot.vehicle import esc
 from rovpilot.vehicle.params import FloatArray
 
 #: A run stops as diverged when a position error exceeds this (m) or the state is not finite.
 DIVERGENCE_LIMIT_M = 1000.0
-
-
-class Trajectory(Protocol):
-    """Anything that gives the reference at a time (mission trajectories, ``Helix``)."""
-
-    def sample(self, t: float) -> Reference:
-        """Reference at vehicle time t (s)."""
-        ...
 
 
 class PlantLike(Protocol):
@@ -42,6 +37,7 @@ class PlantLike(Protocol):
     t: float
     dt: float
     ideal: bool
+    voltage: float
 
     @property
     def eta(self) -> FloatArray: ...
@@ -65,9 +61,10 @@ class StepRecord:
     estimate: StateEstimate
     reference: Reference
     tau: FloatArray
-    command: FloatArray
+    command: FloatArray  # thrust commanded (N, per thruster) or tau with ideal actuation
     saturated: bool
-    thruster_flags: NDArray[np.bool_] | None = None  # per thruster at a limit (allocation)
+    thruster_flags: NDArray[np.bool_] | None = None  # per thruster at a limit (supply incl.)
+    output: StepOutput | None = None  # the whole control step (PWM, channels, scales)
 
 
 StepCallback = Callable[[StepRecord, PlantLike, Controller], None]
@@ -137,6 +134,9 @@ class ClosedLoop:
         self.substeps = round(ratio)
         self.control_period = self.substeps * plant.dt
         self.monitor_every = int(monitor_every)
+        self.step = ControlStep(controller, trajectory, allocator=allocator,
+                                params=None if allocator is None else plant.nominal,  # type: ignore[attr-defined]
+                                voltage=None if allocator is None else plant.voltage)
 
     def run(self, duration: float, eta0: ArrayLike | None = None,
             nu0: ArrayLike | None = None) -> RunResult:
@@ -152,30 +152,28 @@ class ClosedLoop:
         substeps, period = self.substeps, self.control_period
         for k in range(steps):
             t = k * period
-            ref = self.trajectory.sample(t)
             if self.estimator is None:
                 truth.t = t
                 est = truth
             else:
                 est = self.estimator(t, plant)
+            self.step.voltage = plant.voltage
             try:
-                tau = ctrl.step(t, est, ref)
+                out = self.step(t, est)
             except EstimatePitchError:
                 diverged_at = t  # tipped over (or the state blew up): a failed run
                 break
-            saturated = False
-            flags = None
-            if self.allocator is not None:
-                res = self.allocator.allocate(tau)
-                command = res.thrust
-                flags = res.saturated
-                saturated = bool(np.any(flags))
-                ctrl.notify_saturation(flags)
+            ref, tau = out.reference, out.tau
+            flags = out.flags
+            saturated = out.saturated
+            if out.pwm is not None:
+                thrust = out.thrust
+                command = esc.thrust_from_pulses(out.pwm, plant.voltage)
             else:
-                command = tau
+                thrust = command = tau
             worst = accumulate(acc, plant.eta, ref.eta, tau, saturated)
             if self.callback is not None:
-                self.callback(StepRecord(t, est, ref, tau, command, saturated, flags),
+                self.callback(StepRecord(t, est, ref, tau, thrust, saturated, flags, out),
                               plant, ctrl)
             if self.monitor_every and k % self.monitor_every == 0:
                 _update_extremes(extremes, ctrl.internal_state())

@@ -97,7 +97,7 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
     from rovpilot.control import make_controller
     from rovpilot.record import Recorder
     from rovpilot.record.loop import LoopRecorder, sample_path
-    from rovpilot.vehicle import VehicleModel, load_vehicle, t200
+    from rovpilot.vehicle import VehicleModel, load_vehicle
     from rovpilot.vehicle.allocation import Allocator
     from rovpilot.vehicle.plant import Plant
 
@@ -141,13 +141,13 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
         if contact is not None:
             raise CollisionError(step.t, contact)
         if loop_rec is not None:
-            thrust = plant_.thrust
+            out = step.output
             loop_rec.step(round(step.t * 1e9), reference=step.reference, estimate=step.estimate,
                           truth=(plant_.eta, plant_.nu), tau=step.tau,
                           tau_achieved=plant_.tau_applied, thrust=step.command,
-                          pwm=t200.pwm_from_thrust(thrust, plant_.voltage),
+                          pwm=None if out is None else out.pwm,
                           saturated=step.thruster_flags, internal=ctrl.internal_state(),
-                          timing=(period, 0.0, 0.0, 0.0))
+                          output=None if out is None else (plant_.thrust, out.pwm))
         if progress is not None and k % report_every == 0:
             progress(k / steps_total)
 

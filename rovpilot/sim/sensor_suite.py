@@ -2,19 +2,26 @@
 daemon gets over MAVLink (autopilot attitude, IMU, pressure depth, sonars, optional DVL).
 
 ``SensorSuite(...)(t, plant)`` is an estimator callable for ``ClosedLoop``: it samples every
-sensor model of ``rovpilot.sensors`` at the plant's true state, feeds the samples to a
-``rovpilot.estimation.Navigator`` and returns its estimate. Seeded; no clocks, no I/O.
+sensor model of ``rovpilot.sensors`` at the plant's true state, builds the MAVLink messages
+ArduSub would send (``rovpilot.link.encode``: ATTITUDE, RAW_IMU, SCALED_PRESSURE2,
+LOCAL_POSITION_NED, DISTANCE_SENSOR), decodes them with the daemon's decoder and feeds the
+samples to the navigator through the daemon's ``NavigatorFeed``, then returns the estimate.
+The in-process and the MAVLink paths therefore share units, quantisation and time stamps.
+Seeded; no clocks, no I/O.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from rovpilot.estimation import EstimatorConfig, Navigator
+from rovpilot.estimation.feed import NavigatorFeed
+from rovpilot.link import encode
+from rovpilot.link.decode import TelemetryDecoder
+from rovpilot.link.timesync import TimeBase
 from rovpilot.sensors import (
     AttitudeConfig,
     AttitudeSensor,
@@ -23,7 +30,6 @@ from rovpilot.sensors import (
     PressureSensor,
     Rangefinder,
     RangefinderConfig,
-    ardusub_depth,
     specific_force_body,
 )
 from rovpilot.typedefs import StateEstimate
@@ -86,15 +92,22 @@ class SensorSuite:
         ]
         self.dvl = Dvl(self.start, seed=int(seeds[7])) if self.setup.dvl else None
         self.navigator = Navigator(estimator, tank=tank)
+        self.feed = NavigatorFeed(self.navigator)
+        self.decoder = self._new_decoder()
         self._last_t = 0.0
         self._next_depth = 0.0
         self._next_sonar = 0.0
         self.last_range: list[float | None] = [None] * len(self.sonars)
         self.reset()
 
+    def _new_decoder(self) -> TelemetryDecoder:
+        return TelemetryDecoder(TimeBase.vehicle_time(), ground_pressure=self.ground_pressure,
+                                spec_grav=self.spec_grav)
+
     def reset(self) -> None:
         """Start over at the start pose (the navigator is told where the vehicle is)."""
         self.navigator.reset(0.0, self.start)
+        self.decoder = self._new_decoder()
         self._last_t = 0.0
         self._next_depth = 0.0
         self._next_sonar = 0.0
@@ -106,27 +119,30 @@ class SensorSuite:
         eta, nu, nu_dot = plant.eta, plant.nu, plant.nu_dot  # type: ignore[attr-defined]
         dt = t - self._last_t
         self._last_t = t
-        nav = self.navigator
         self.imu.step(dt)
         self.attitude.step(dt)
-        att = self.attitude.measure(eta, nu)
-        nav.update_attitude(t, (att.roll, att.pitch, att.yaw),
-                            (att.rollspeed, att.pitchspeed, att.yawspeed))
-        imu = self.imu.measure(specific_force_body(eta, nu, nu_dot), nu[3:])
-        nav.update_imu(t, imu.accel)
+        self._emit(t, encode.attitude(t, self.attitude.measure(eta, nu)))
+        self._emit(t, encode.raw_imu(t, self.imu.measure(specific_force_body(eta, nu, nu_dot),
+                                                         nu[3:])))
         if t >= self._next_depth:
             self._next_depth = t + 1.0 / self.setup.depth_rate
-            sample = self.pressure.measure(float(eta[2]))
-            nav.update_depth(t, ardusub_depth(sample.pressure, self.ground_pressure,
-                                              self.spec_grav))
+            self._emit(t, encode.scaled_pressure2(t, self.pressure.measure(float(eta[2]))))
         if self.dvl is not None:
             self.dvl.step(dt, eta, nu)
-            nav.update_velocity(t, self.dvl.sample().velocity)
+            d = self.dvl.sample()
+            self._emit(t, encode.local_position_ned(t, d.position, d.velocity))
         if t >= self._next_sonar:
             self._next_sonar = t + 1.0 / self.setup.sonar_rate
             for i, (beam, sonar) in enumerate(self.sonars):
                 d = sonar.measure(eta)
                 self.last_range[i] = d
-                if d is not None and math.isfinite(d):
-                    nav.update_range(t, d, beam)
-        return nav.estimate(t)
+                c = sonar.config
+                self._emit(t, encode.distance_sensor(t, d, c.min_range, c.max_range,
+                                                     encode.sensor_orientation(beam), i))
+        return self.navigator.estimate(t)
+
+    def _emit(self, t: float, msg: object) -> None:
+        """Decode one built message as the daemon would and feed the navigator."""
+        sample = self.decoder.decode(msg, t)
+        if sample is not None:
+            self.feed.apply(sample)

@@ -17,9 +17,10 @@ from firmware_sim.cli import add_arguments, options_from_args
 from firmware_sim.params import PARAM_INT8, ParameterStore, coerce, default_specs
 from firmware_sim.rc import RcInput, servo_outputs
 from firmware_sim.streams import ATTITUDE, HEARTBEAT, StreamSchedule, group_members
-from firmware_sim.vehicle_sim import VehicleSim, thrust_from_pulses
+from firmware_sim.vehicle_sim import VehicleSim
 from firmware_sim.world import WorldConfig, loads_world
 from rovpilot.exceptions import ConfigError
+from rovpilot.vehicle.esc import thrust_from_pulses
 from rovpilot.vehicle.loader import load_preset
 from rovpilot.world import Tank
 

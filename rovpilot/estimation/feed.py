@@ -1,0 +1,101 @@
+"""Decoded telemetry samples -> navigator updates, in the mission's tank frame.
+
+``TankFrame`` ties the autopilot's local NED frame (LOCAL_POSITION_NED, compass heading) to
+the mission's tank frame: ``p_tank = Rz(yaw) p_local + origin`` and ``yaw_tank = yaw_local +
+yaw``; depth is absolute in both. ``NavigatorFeed.apply`` routes each sample to the
+matching ``Navigator.update_*`` call. Shared by the daemon and the in-process simulator;
+no clocks, no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from rovpilot.estimation.navigator import Navigator
+from rovpilot.samples import (
+    AttitudeSample,
+    DepthSample,
+    ImuSample,
+    PositionSample,
+    RangeSample,
+    Sample,
+)
+
+
+@dataclass(frozen=True)
+class TankFrame:
+    """Where the tank frame lies against the autopilot's local frame: ``origin`` (m) is
+    the tank-frame position of the local frame's origin, ``yaw`` (rad) the tank heading
+    minus the local heading. ``how`` says where it came from (for the log)."""
+
+    origin: tuple[float, float] = (0.0, 0.0)
+    yaw: float = 0.0
+    how: str = "identity"
+
+    @classmethod
+    def anchored(cls, local_xy: tuple[float, float], local_yaw: float,
+                 tank_xy: tuple[float, float], tank_yaw: float) -> TankFrame:
+        """The frame that puts the vehicle's local pose (``local_xy`` m, ``local_yaw`` rad)
+        at the tank pose (``tank_xy``, ``tank_yaw``): the mission start anchored at the
+        vehicle."""
+        dyaw = tank_yaw - local_yaw
+        c, s = math.cos(dyaw), math.sin(dyaw)
+        x, y = local_xy
+        return cls((tank_xy[0] - (c * x - s * y), tank_xy[1] - (s * x + c * y)), dyaw,
+                   "anchored at the vehicle's pose")
+
+    def xy(self, x: float, y: float) -> tuple[float, float]:
+        """A local horizontal position (m) in the tank frame."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return c * x - s * y + self.origin[0], s * x + c * y + self.origin[1]
+
+    def vxy(self, vx: float, vy: float) -> tuple[float, float]:
+        """A local horizontal velocity (m/s) in the tank frame."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return c * vx - s * vy, s * vx + c * vy
+
+
+class NavigatorFeed:
+    """Routes samples into a ``Navigator`` (see the module docstring).
+
+    ``use_position``: fuse LOCAL_POSITION_NED positions (drift with a dead-reckoning DVL);
+    ``use_velocity``: fuse its velocities.
+    """
+
+    def __init__(self, navigator: Navigator, frame: TankFrame | None = None, *,
+                 use_position: bool = False, use_velocity: bool = True) -> None:
+        self.navigator = navigator
+        self.frame = frame or TankFrame()
+        self.use_position = use_position
+        self.use_velocity = use_velocity
+        self.applied = 0
+
+    def apply(self, sample: Sample) -> bool:
+        """Feed one sample; True when the navigator used it."""
+        nav, fr = self.navigator, self.frame
+        if isinstance(sample, AttitudeSample):
+            nav.update_attitude(sample.t, (sample.roll, sample.pitch, sample.yaw + fr.yaw),
+                                (sample.rollspeed, sample.pitchspeed, sample.yawspeed))
+        elif isinstance(sample, ImuSample):
+            nav.update_imu(sample.t, sample.accel)
+        elif isinstance(sample, DepthSample):
+            nav.update_depth(sample.t, sample.depth)
+        elif isinstance(sample, PositionSample):
+            if self.use_position:
+                x, y = fr.xy(sample.position[0], sample.position[1])
+                nav.update_position(sample.t, (x, y, sample.position[2]))
+            if self.use_velocity:
+                vx, vy = fr.vxy(sample.velocity[0], sample.velocity[1])
+                nav.update_velocity(sample.t, (vx, vy, sample.velocity[2]))
+            if not (self.use_position or self.use_velocity):
+                return False
+        elif isinstance(sample, RangeSample):
+            if not math.isfinite(sample.distance):
+                return False
+            if not nav.update_range(sample.t, sample.distance, sample.beam):
+                return False
+        else:
+            return False
+        self.applied += 1
+        return True

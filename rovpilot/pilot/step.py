@@ -1,0 +1,108 @@
+"""One control period, the same everywhere: reference -> controller -> allocation -> supply
+limit -> T200 inverse -> integer PWM per RC channel, with the saturation flags (supply limit
+included) fed back to the controller.
+
+``ClosedLoop`` (and so ``rovpilot sim`` and the paper scenarios) and the daemon call the
+same ``ControlStep``; the plant in process and firmware_sim's ESCs then turn the integer
+PWM back into thrust, so quantisation and the dead band are in every result. Takes the
+vehicle time and the estimate as arguments: no clocks, no I/O.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rovpilot.control.base import Controller
+from rovpilot.typedefs import Reference, StateEstimate
+from rovpilot.vehicle import esc
+from rovpilot.vehicle.params import FloatArray, VehicleParams
+from rovpilot.vehicle.supply import limit_supply_current
+
+
+class Trajectory(Protocol):
+    """Anything that gives the reference at a time (mission trajectories, ``Helix``)."""
+
+    def sample(self, t: float) -> Reference:
+        """Reference at vehicle time t (s)."""
+        ...
+
+
+@dataclass
+class StepOutput:
+    """What one period decided. ``thrust`` (N), ``pwm`` (us, int) and ``flags`` are per
+    thruster (None with ideal actuation, where ``tau`` drives the plant directly);
+    ``channels`` are the RC channel numbers (9..16) that ``pwm`` goes out on;
+    ``supply_scale`` < 1 when the supply-current limit scaled every thrust down."""
+
+    t: float
+    reference: Reference
+    tau: FloatArray
+    thrust: FloatArray | None = None
+    pwm: NDArray[np.int64] | None = None
+    flags: NDArray[np.bool_] | None = None
+    channels: tuple[int, ...] = field(default_factory=tuple)
+    supply_scale: float = 1.0
+    allocation_scale: float = 1.0
+
+    @property
+    def saturated(self) -> bool:
+        """True when some thruster (or the supply) was at a limit."""
+        return bool(self.flags is not None and self.flags.any())
+
+
+class ControlStep:
+    """The chain of one control period (see the module docstring).
+
+    ``allocator``: ``rovpilot.vehicle.allocation.Allocator`` (None: ideal actuation, tau
+    out). ``params``: the vehicle whose thrusters, channel map and supply limit apply
+    (required with an allocator). ``voltage`` (V) is the supply the PWM is computed for;
+    the daemon updates it from the battery telemetry.
+    """
+
+    def __init__(self, controller: Controller, trajectory: Trajectory, *,
+                 allocator: Any | None = None, params: VehicleParams | None = None,
+                 voltage: float | None = None, supply_limit: bool = True) -> None:
+        if allocator is not None and params is None:
+            raise ValueError("ControlStep: an allocator needs the vehicle's params")
+        self.controller = controller
+        self.trajectory = trajectory
+        self.allocator = allocator
+        self.params = params
+        th = params.thrusters if params is not None else None
+        self.channels: tuple[int, ...] = tuple(th.channels) if th is not None else ()
+        self.voltage = float(voltage if voltage is not None else
+                             (th.voltage if th is not None else 16.0))
+        self.supply_limit_a = (float(th.supply_current_limit)
+                               if th is not None and supply_limit else None)
+
+    def __call__(self, t: float, estimate: StateEstimate) -> StepOutput:
+        """Run the chain at vehicle time ``t`` (s) on ``estimate``."""
+        ref = self.trajectory.sample(t)
+        tau = self.controller.step(t, estimate, ref)
+        if self.allocator is None:
+            return StepOutput(t, ref, tau)
+        res = self.allocator.allocate(tau)
+        thrust = res.thrust
+        flags = np.array(res.saturated, dtype=bool)
+        scale = 1.0
+        if self.supply_limit_a is not None and np.all(np.isfinite(thrust)):
+            lim = limit_supply_current(thrust, self.voltage, self.supply_limit_a)
+            if lim.scale < 1.0:
+                thrust = lim.thrust_scaled
+                scale = lim.scale
+                flags[:] = True  # every thruster is held back by the supply
+        pwm = esc.pwm_command(thrust, self.voltage)
+        self.controller.notify_saturation(flags)
+        return StepOutput(t, ref, tau, thrust, pwm, flags, self.channels, scale,
+                          float(res.scale))
+
+    def neutral(self, t: float) -> StepOutput:
+        """The all-stop output (1500 us on every channel) at time ``t`` (s)."""
+        n = len(self.channels)
+        return StepOutput(t, Reference(), np.zeros(6), np.zeros(n),
+                          np.full(n, esc.NEUTRAL_US, dtype=np.int64), np.zeros(n, dtype=bool),
+                          self.channels)

@@ -1,0 +1,36 @@
+"""The ESC side of a thruster: integer pulse widths (us) as they go out on RC channels, and
+the thrust a T200 gives for them. One copy, used by the control step (commands), the
+in-process plant input and firmware_sim's servo outputs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rovpilot.vehicle import t200
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Neutral pulse (us): zero thrust, the command on every exit path.
+NEUTRAL_US = 1500
+#: The pulse range a Basic ESC accepts and the daemon commands (us).
+PWM_MIN_US, PWM_MAX_US = 1100, 1900
+#: Pulses shorter than this are "no pulse": the ESC stops the thruster.
+MIN_VALID_PULSE_US = 800
+
+
+def pwm_command(thrust_n: ArrayLike, voltage: float) -> IntArray:
+    """Integer pulse widths (us, within PWM_MIN_US..PWM_MAX_US) that command ``thrust_n``
+    (N, + = along the thruster's direction) at supply ``voltage`` (V)."""
+    pwm = np.asarray(t200.pwm_from_thrust(thrust_n, voltage), dtype=np.float64)
+    return np.clip(np.rint(pwm), PWM_MIN_US, PWM_MAX_US).astype(np.int64)
+
+
+def thrust_from_pulses(pulses: ArrayLike, voltage: float) -> FloatArray:
+    """Thrust (N) of each T200 for ESC pulse widths (us); 0 (no pulse) gives 0 N."""
+    p = np.asarray(pulses, dtype=np.float64)
+    valid = p >= MIN_VALID_PULSE_US
+    thrust = np.asarray(t200.thrust_from_pwm(np.where(valid, p, float(NEUTRAL_US)), voltage))
+    return np.where(valid, thrust, 0.0)

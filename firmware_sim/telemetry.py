@@ -15,6 +15,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from firmware_sim import streams as ids
 from firmware_sim.autopilot import Autopilot
 from firmware_sim.vehicle_sim import VehicleSim
+from rovpilot.link import encode
+from rovpilot.link.encode import int16 as _int16
 from rovpilot.sensors import ardusub_depth
 from rovpilot.vehicle.gnc import Rzyx
 
@@ -38,17 +40,6 @@ SENSOR_PROXIMITY = 1 << 24
 #: ArduSub 4.5.0 official, as AUTOPILOT_VERSION encodes it.
 FLIGHT_SW_VERSION = (4 << 24) | (5 << 16) | (0 << 8) | 255
 CAPABILITIES = 2 | 4 | 8 | 8192  # PARAM_FLOAT, MISSION_INT, COMMAND_INT, MAVLINK2
-
-
-def sensor_orientation(direction: tuple[float, float, float]) -> int:
-    """MAV_SENSOR_ORIENTATION of the dominant axis of a body-frame direction."""
-    axis = int(np.argmax(np.abs(direction)))
-    positive = direction[axis] > 0
-    return [(0, 4), (2, 6), (25, 24)][axis][0 if positive else 1]
-
-
-def _int16(value: float) -> int:
-    return int(max(-INT16_MAX - 1, min(INT16_MAX, round(value))))
 
 
 class Telemetry:
@@ -154,17 +145,11 @@ class Telemetry:
     def system_time(self) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_system_time_message(self.unix_time(), self._ms)
 
-    def _imu_fields(self, which: int) -> list[int]:
-        s = self.sim.imu_sample(which)
-        acc, gyro = s.accel_mg, s.gyro_mrad
-        return [_int16(acc[0]), _int16(acc[1]), _int16(acc[2]),
-                _int16(gyro[0]), _int16(gyro[1]), _int16(gyro[2]), 0, 0, 0]
-
     def raw_imu(self) -> mavlink.MAVLink_message:
-        return mavlink.MAVLink_raw_imu_message(self._us, *self._imu_fields(1), 0, 3000)
+        return encode.raw_imu(self.sim.t, self.sim.imu_sample(1))
 
     def scaled_imu2(self) -> mavlink.MAVLink_message:
-        return mavlink.MAVLink_scaled_imu2_message(self._ms, *self._imu_fields(2), 3000)
+        return encode.scaled_imu2(self.sim.t, self.sim.imu_sample(2))
 
     def scaled_pressure(self) -> mavlink.MAVLink_message:
         # the autopilot's own barometer inside the dry enclosure: surface pressure, 30 degC
@@ -172,14 +157,10 @@ class Telemetry:
             self._ms, self.sim.surface_pressure / 100.0, 0.0, 3000, 0)
 
     def scaled_pressure2(self) -> mavlink.MAVLink_message:
-        p = self.sim.pressure()
-        return mavlink.MAVLink_scaled_pressure2_message(self._ms, p.press_abs_hpa, 0.0,
-                                                        p.temperature_cdeg, 0)
+        return encode.scaled_pressure2(self.sim.t, self.sim.pressure())
 
     def attitude(self) -> mavlink.MAVLink_message:
-        a = self.sim.attitude()
-        return mavlink.MAVLink_attitude_message(self._ms, a.roll, a.pitch, a.yaw, a.rollspeed,
-                                                a.pitchspeed, a.yawspeed)
+        return encode.attitude(self.sim.t, self.sim.attitude())
 
     def vfr_hud(self) -> mavlink.MAVLink_message:
         v = self._v_ned()
@@ -201,22 +182,14 @@ class Telemetry:
     def local_position_ned(self) -> mavlink.MAVLink_message:
         s = self.sim.dvl_sample()
         assert s is not None
-        p, v = s.position, s.velocity
-        return mavlink.MAVLink_local_position_ned_message(
-            self._ms, float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]),
-            float(v[2]))
+        return encode.local_position_ned(self.sim.t, s.position, s.velocity)
 
     def distance_sensor(self) -> mavlink.MAVLink_message:
         rf = self.sim.rangefinder
         assert rf is not None
         c = rf.config
-        d = self.sim.range_reading()
-        max_cm = round(c.max_range * 100)
-        current = round(d * 100) if d is not None else max_cm + 1
-        quality = 100 if d is not None else 1
-        return mavlink.MAVLink_distance_sensor_message(
-            self._ms, round(c.min_range * 100), max_cm, min(current, UINT16_MAX), 1, 0,
-            sensor_orientation(c.direction), 255, 0.0, 0.0, [0.0] * 4, quality)
+        return encode.distance_sensor(self.sim.t, self.sim.range_reading(), c.min_range,
+                                      c.max_range, encode.sensor_orientation(c.direction))
 
     def servo_output_raw(self) -> mavlink.MAVLink_message:
         out = self.ap.servo_outputs()

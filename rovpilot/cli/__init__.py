@@ -17,6 +17,7 @@ from rovpilot import __version__
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
+    "run",
     "sim",
     "mission",
     "compare",

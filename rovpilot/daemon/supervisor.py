@@ -1,0 +1,135 @@
+"""The supervisor: every period, before the command goes out, decide whether flying on is
+safe. Returns the first failsafe reason found (None: fly on).
+
+Checks, each with its own limit from ``DaemonSettings``: autopilot heartbeat, staleness of
+attitude, IMU and depth (loop time since the newest sample), an invalid or non-finite
+estimate, estimate uncertainty, capsize (|roll| or |pitch|), depth and wall limits of the
+tank (hull included), sustained saturation, and SERVO_OUTPUT_RAW not following the
+commands. Takes times and values as arguments: no clocks, no I/O.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rovpilot.daemon.settings import DaemonSettings
+from rovpilot.typedefs import StateEstimate
+from rovpilot.vehicle.gnc import Rzyx
+from rovpilot.world import Tank
+
+
+@dataclass(frozen=True)
+class Failsafe:
+    """Why the daemon stopped flying: ``kind`` (short, for events and exit codes) and a
+    sentence with what was seen."""
+
+    kind: str
+    detail: str
+
+
+class Supervisor:
+    """Failsafe checks for one vehicle in one tank (see the module docstring)."""
+
+    def __init__(self, settings: DaemonSettings, tank: Tank,
+                 hull: tuple[float, float, float]) -> None:
+        self.s = settings
+        self.tank = tank
+        self.hull = np.asarray(hull, dtype=float) / 2.0
+        self.last: dict[str, float] = {}
+        self.saturated_since: float | None = None
+        self._sent: collections.deque[tuple[float, tuple[int, ...]]] = collections.deque()
+        self.servo_mismatches = 0
+        self.servo_checked = 0
+        self.servo_detail = ""
+
+    def seen(self, kind: str, t: float) -> None:
+        """A sample of ``kind`` (attitude, imu, depth) stamped ``t`` (s) arrived."""
+        if t > self.last.get(kind, -math.inf):
+            self.last[kind] = t
+
+    # --- outputs follow the commands ----------------------------------------------------------
+    def commanded(self, t: float, outputs: tuple[int, ...]) -> None:
+        """The servo outputs (indexed like SERVO_OUTPUT_RAW) a command at ``t`` asks for."""
+        self._sent.append((t, outputs))
+        while self._sent and self._sent[0][0] < t - 1.5:
+            self._sent.popleft()
+
+    def servo_report(self, t: float, outputs: tuple[int, ...], indices: list[int]) -> None:
+        """Compare a SERVO_OUTPUT_RAW sample (``outputs``, us) on the thruster outputs
+        ``indices`` with the commands of the last 1.5 s."""
+        if not self._sent:
+            return
+        self.servo_checked += 1
+        got = tuple(outputs[i] for i in indices)
+        for _, want in self._sent:
+            if all(abs(g - w) <= 1 for g, w in zip(got, want, strict=True)):
+                self.servo_mismatches = 0
+                return
+        self.servo_mismatches += 1
+        self.servo_detail = (f"SERVO_OUTPUT_RAW shows {list(got)} us, the last command was "
+                             f"{list(self._sent[-1][1])} us")
+
+    # --- the check --------------------------------------------------------------------------
+    def check(self, t: float, estimate: StateEstimate, position_sigma: float,
+              saturated: bool, heartbeat_age: float) -> Failsafe | None:
+        """The first failsafe at loop time ``t`` (s), or None."""
+        s = self.s
+        if heartbeat_age > s.link_timeout:
+            return Failsafe("link_lost", f"no autopilot HEARTBEAT for {heartbeat_age:.1f} s "
+                                         f"(limit {s.link_timeout:g} s)")
+        for kind, limit in (("attitude", s.stale_attitude), ("imu", s.stale_imu),
+                            ("depth", s.stale_depth)):
+            age = t - self.last.get(kind, -math.inf)
+            if age > limit:
+                seen = "never received" if math.isinf(age) else f"{age:.2f} s old"
+                return Failsafe("stale_telemetry",
+                                f"{kind} telemetry {seen} (limit {limit:g} s)")
+        eta, nu = estimate.eta, estimate.nu
+        if not (estimate.valid and np.all(np.isfinite(eta)) and np.all(np.isfinite(nu))):
+            return Failsafe("estimator", "the navigator's estimate is invalid or not finite")
+        if position_sigma > s.max_position_sigma:
+            return Failsafe("estimator", f"position uncertainty {position_sigma:.2f} m "
+                                         f"(limit {s.max_position_sigma:g} m)")
+        limit = math.radians(s.capsize_deg)
+        if abs(eta[3]) > limit or abs(eta[4]) > limit:
+            return Failsafe("capsize", f"roll {math.degrees(eta[3]):.0f} deg, pitch "
+                                       f"{math.degrees(eta[4]):.0f} deg (limit "
+                                       f"{s.capsize_deg:g} deg)")
+        wall = self.wall_breach(eta)
+        if wall is not None:
+            return Failsafe("limit", wall)
+        if saturated:
+            if self.saturated_since is None:
+                self.saturated_since = t
+            elif t - self.saturated_since > s.saturation_limit_s:
+                return Failsafe("saturation", f"thrusters saturated for "
+                                              f"{t - self.saturated_since:.1f} s (limit "
+                                              f"{s.saturation_limit_s:g} s)")
+        else:
+            self.saturated_since = None
+        if self.servo_mismatches >= 3:
+            return Failsafe("outputs", f"the autopilot's outputs do not follow the overrides "
+                                       f"({self.servo_detail}): wrong GCS sysid or "
+                                       "SERVOn_FUNCTION?")
+        return None
+
+    def wall_breach(self, eta: np.ndarray) -> str | None:
+        """Which tank limit the hull at ``eta`` crosses (walls, floor, max depth), or None."""
+        ext = np.abs(Rzyx(float(eta[3]), float(eta[4]), float(eta[5]))) @ self.hull
+        m = self.s.wall_margin
+        x, y, z = float(eta[0]), float(eta[1]), float(eta[2])
+        tank = self.tank
+        max_depth = tank.depth if self.s.max_depth is None else min(tank.depth,
+                                                                      self.s.max_depth)
+        gaps = ((x - ext[0], "x = 0 wall"), (tank.length - x - ext[0], "far x wall"),
+                (y - ext[1], "y = 0 wall"), (tank.width - y - ext[1], "far y wall"),
+                (max_depth - z - ext[2], "depth limit"))
+        gap, face = min(gaps)
+        if gap > m:
+            return None
+        return (f"the hull is {max(gap, 0.0):.2f} m from the {face} (margin {m:g} m) at "
+                f"x {x:.2f}, y {y:.2f}, z {z:.2f} m")

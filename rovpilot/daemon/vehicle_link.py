@@ -1,0 +1,215 @@
+"""The daemon's MAVLink connection to one autopilot, on ``rovpilot.link.transport``.
+
+``VehicleLink`` opens a pymavlink-style connection string (``tcp:HOST:PORT``,
+``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``/dev/ttyACM0,115200`` or ``serial:DEV:BAUD``)
+as the companion (MAV_TYPE_ONBOARD_CONTROLLER, component 191 by default), and offers what
+the start-up sequence and the loop need: heartbeats, parameter read/set with PARAM_VALUE
+checks, commands with COMMAND_ACK, message intervals, and RC overrides on channels 9-16.
+
+Every wait hands each message it reads to ``sink(msg, now)`` so no telemetry is lost while
+waiting for a reply; ``now`` is the local monotonic time (s) passed in by the caller's clock
+function. Malformed frames are dropped and counted by the transport.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from rovpilot.daemon.exceptions import LinkLostError, StartupError
+from rovpilot.link.transport import Hub, Link, MavFactory
+
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_AUTOPILOT_INVALID = 8
+MAV_STATE_ACTIVE = 4
+MAV_STATE_STANDBY = 3
+MAV_STATE_CRITICAL = 5
+MAV_RESULT_ACCEPTED = 0
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_DO_SET_MODE = 176
+IGNORE_LOW = 65535  # RC_CHANNELS_OVERRIDE channels 1-8: ignore
+IGNORE_HIGH = 0  # channels 9-18: ignore
+
+Sink = Callable[[Any, float], None]
+Clock = Callable[[], float]
+
+
+def endpoint_of(url: str) -> str:
+    """The transport endpoint for a pymavlink connection string."""
+    if url.startswith(("tcp:", "tcpin:", "udpin:", "udpout:", "udp:", "serial:")):
+        return url
+    if url.startswith("/dev/") or url.startswith("COM"):
+        return url  # DEVICE or DEVICE,BAUD
+    raise ValueError(f"connection {url!r}: expected tcp:HOST:PORT, udpin:HOST:PORT, "
+                     "udpout:HOST:PORT, /dev/DEVICE[,BAUD] or serial:DEVICE[:BAUD]")
+
+
+class VehicleLink:
+    """One autopilot on one connection (see the module docstring)."""
+
+    def __init__(self, url: str, clock: Clock, *, system_id: int = 255,
+                 component_id: int = 191, signing_key: bytes | None = None) -> None:
+        self.url = url
+        self.clock = clock
+        self.system_id = system_id
+        self.component_id = component_id
+        self.hub = Hub(MavFactory(system_id, component_id, signing_key), self._on_link)
+        self.link: Link | None = None
+        self.target_system = 1
+        self.target_component = 1
+        self.autopilot_heartbeat: Any = None
+        self.last_heartbeat = -math.inf
+        self.next_heartbeat = -math.inf
+        self.state = MAV_STATE_STANDBY
+        self.sink: Sink | None = None
+        self.closed_reason = ""
+        self.hub.open(endpoint_of(url))
+
+    def _on_link(self, link: Link) -> None:
+        if self.link is None:
+            self.link = link
+
+    @property
+    def connected(self) -> bool:
+        """False once the connection closed (TCP EOF or error)."""
+        return self.link is not None and not self.link.closed
+
+    @property
+    def stats(self) -> Any:
+        """The transport's counters (received, bad_frames, signing_rejects, ...)."""
+        assert self.link is not None
+        return self.link.stats
+
+    # --- sending --------------------------------------------------------------------------
+    def send(self, msg: Any) -> None:
+        """Queue and push one message."""
+        if self.link is None or self.link.closed:
+            return
+        self.link.send(msg)
+        self.hub.flush()
+
+    def heartbeat(self, now: float, force: bool = False) -> None:
+        """Our HEARTBEAT, at most once a second unless ``force``."""
+        if force or now >= self.next_heartbeat:
+            self.next_heartbeat = now + 1.0
+            self.send(mavlink.MAVLink_heartbeat_message(
+                MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, self.state, 3))
+
+    def override(self, channels: Sequence[int], pwm: Sequence[int]) -> None:
+        """RC_CHANNELS_OVERRIDE with ``pwm`` (us) on RC ``channels`` (9..16); the other
+        channels are left alone (ignore values)."""
+        high = [IGNORE_HIGH] * 10  # channels 9..18
+        for ch, value in zip(channels, pwm, strict=True):
+            if 9 <= ch <= 18:
+                high[ch - 9] = int(value)
+        self.send(mavlink.MAVLink_rc_channels_override_message(
+            self.target_system, self.target_component, *([IGNORE_LOW] * 8), *high))
+
+    # --- receiving ------------------------------------------------------------------------
+    def poll(self, timeout: float) -> list[Any]:
+        """Messages that arrive within ``timeout`` s (at least one read attempt); each goes
+        to ``sink`` too. Raises LinkLostError when the connection closed."""
+        if not self.connected:
+            raise LinkLostError(f"{self.url}: connection closed")
+        out = [msg for _, msg in self.hub.poll(max(timeout, 0.0))]
+        now = self.clock()
+        for msg in out:
+            if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == self.target_component \
+                    and msg.get_srcSystem() == self.target_system:
+                self.last_heartbeat = now
+                self.autopilot_heartbeat = msg
+            if self.sink is not None:
+                self.sink(msg, now)
+        if not self.connected:
+            raise LinkLostError(f"{self.url}: connection closed")
+        return out
+
+    def wait_for(self, match: Callable[[Any], bool], timeout: float,
+                 resend: Callable[[], None] | None = None, every: float = 1.0) -> Any | None:
+        """The first message for which ``match`` is true within ``timeout`` s (None after
+        it), sending our heartbeat meanwhile and calling ``resend`` every ``every`` s."""
+        deadline = self.clock() + timeout
+        next_resend = self.clock() + every
+        while True:
+            now = self.clock()
+            if now >= deadline:
+                return None
+            self.heartbeat(now)
+            if resend is not None and now >= next_resend:
+                resend()
+                next_resend = now + every
+            wait = min(deadline, next_resend if resend else deadline, self.next_heartbeat) - now
+            for msg in self.poll(max(min(wait, 0.1), 0.0)):
+                if match(msg):
+                    return msg
+
+    def wait_heartbeat(self, timeout: float) -> Any:
+        """Wait for the autopilot's HEARTBEAT (any system, component 1); adopts its system
+        id as the target. Raises StartupError naming the connection when none comes."""
+        msg = self.wait_for(lambda m: m.get_type() == "HEARTBEAT" and m.type != 6
+                            and m.autopilot != MAV_AUTOPILOT_INVALID, timeout)
+        if msg is None:
+            raise StartupError(f"{self.url}: no HEARTBEAT from an autopilot within "
+                               f"{timeout:g} s (is it running, and is this the right port?)")
+        self.target_system = msg.get_srcSystem()
+        self.target_component = msg.get_srcComponent()
+        self.autopilot_heartbeat = msg
+        self.last_heartbeat = self.clock()
+        return msg
+
+    # --- parameters and commands ------------------------------------------------------------
+    def param_read(self, name: str, timeout: float = 1.5, tries: int = 2) -> float | None:
+        """The value of parameter ``name``, or None when the autopilot does not answer
+        (ArduPilot ignores names it does not know)."""
+        def ask() -> None:
+            self.send(mavlink.MAVLink_param_request_read_message(
+                self.target_system, self.target_component, name.encode(), -1))
+
+        for _ in range(tries):
+            ask()
+            msg = self.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name,
+                                timeout / tries)
+            if msg is not None:
+                return float(msg.param_value)
+        return None
+
+    def param_set(self, name: str, value: float, timeout: float = 2.0) -> bool:
+        """Set ``name`` and check the PARAM_VALUE that comes back."""
+        def ask() -> None:
+            self.send(mavlink.MAVLink_param_set_message(
+                self.target_system, self.target_component, name.encode(), float(value), 9))
+
+        ask()
+        msg = self.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name,
+                            timeout, resend=ask, every=0.5)
+        return msg is not None and abs(float(msg.param_value) - float(value)) < 1e-4
+
+    def command(self, command: int, *params: float, timeout: float = 2.0) -> int | None:
+        """COMMAND_LONG to the autopilot; the COMMAND_ACK result (None: no answer)."""
+        p = [float(v) for v in params] + [0.0] * (7 - len(params))
+
+        confirmation = 0
+
+        def ask() -> None:
+            nonlocal confirmation
+            self.send(mavlink.MAVLink_command_long_message(
+                self.target_system, self.target_component, command, confirmation, *p))
+            confirmation = min(confirmation + 1, 255)
+
+        ask()
+        msg = self.wait_for(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command,
+                            timeout, resend=ask, every=0.7)
+        return None if msg is None else int(msg.result)
+
+    def set_interval(self, msg_id: int, hz: float) -> bool:
+        """MAV_CMD_SET_MESSAGE_INTERVAL; True when accepted."""
+        return self.command(MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz) == MAV_RESULT_ACCEPTED
+
+    def close(self) -> None:
+        """Flush and close the connection."""
+        self.hub.flush()
+        self.hub.close()

@@ -31,7 +31,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--config", metavar="FILE", help="daemon settings ([daemon] table, TOML)")
     p.add_argument("--controller", default="mdsmac",
                    help="mdsmac, atsmc, ntsmc, smc or pid (default mdsmac)")
-    p.add_argument("--gains", help="gain preset name or TOML file (default: 'default')")
+    p.add_argument("--gains", help="gain preset name or TOML file (default: the vehicle's "
+                                   "own preset if there is one, else 'default')")
     p.add_argument("--vehicle", help="vehicle preset or file (default: the mission's)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the built-in firmware_sim's disturbance and sensor noise")
@@ -131,7 +132,8 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
          builtin: bool, stack: contextlib.ExitStack, json: Any) -> int:
     from rovpilot.analysis.run import analyze_run
     from rovpilot.analysis.table import format_table, json_safe
-    from rovpilot.daemon.exceptions import ExitCode, StartupError
+    from rovpilot.control.gains import gains_for_vehicle
+    from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.runner import Daemon
     from rovpilot.daemon.vehicle_link import VehicleLink
     from rovpilot.record import Recorder
@@ -182,8 +184,8 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
             bar.refresh()
 
     daemon = Daemon(mission, settings, link, params=params, controller=args.controller,
-                    gains=args.gains, lockstep=lockstep, recorder=loop_rec, say=say,
-                    progress=progress)
+                    gains=args.gains or gains_for_vehicle(params.name), lockstep=lockstep,
+                    recorder=loop_rec, say=say, progress=progress)
     _install_signals(daemon, stack)
     started = time.perf_counter()
     result = daemon.run()
@@ -202,7 +204,7 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
         summary["recorder_dropped"] = recorder.dropped
     code = result.code
     analysis = None
-    if recorder is not None and result.flown > 0 and not isinstance(result, StartupError):
+    if recorder is not None and result.flown > 0:
         try:
             analysis, _ = analyze_run(recorder.paths, progress=False)
         except Exception as exc:  # analysis is a report; a failure must not hide the run

@@ -16,7 +16,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("mission", help="mission file (TOML)")
     p.add_argument("--controller", default="mdsmac",
                    help="mdsmac, atsmc, ntsmc, smc or pid (default mdsmac)")
-    p.add_argument("--gains", help="gain preset name or TOML file (default: 'default')")
+    p.add_argument("--gains", help="gain preset name or TOML file (default: the vehicle's "
+                                   "own preset if there is one, else 'default')")
     p.add_argument("--vehicle", help="vehicle preset or file (default: the mission's)")
     p.add_argument("--seed", type=int, default=0, help="seed of disturbance and sensor noise")
     p.add_argument("--log", help="log directory or NAME.mcap (default: logs/<mission>-"

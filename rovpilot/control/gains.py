@@ -48,6 +48,12 @@ def list_gain_presets() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def gains_for_vehicle(vehicle: str) -> str | None:
+    """The gain preset made for vehicle preset ``vehicle`` (same name), or None: the
+    default gains (which are paper-rov's)."""
+    return vehicle if vehicle in list_gain_presets() else None
+
+
 def _read(preset: str | Path) -> tuple[dict[str, Any], str]:
     path = Path(preset)
     if path.suffix == ".toml":

@@ -107,7 +107,10 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
     period = round(options.plant_rate / options.control_rate) * dt
     plant = Plant(params, dt, disturbance=options.disturbance,
                   perturbation=options.perturbation, seed=options.seed)
-    controller = make_controller(options.controller, VehicleModel(params), options.gains)
+    from rovpilot.control.gains import gains_for_vehicle
+
+    controller = make_controller(options.controller, VehicleModel(params),
+                                 options.gains or gains_for_vehicle(params.name))
     allocator = Allocator.from_params(params)
     trajectory = mission.trajectory()
     duration = options.duration if options.duration is not None else trajectory.duration + 5.0

@@ -61,7 +61,21 @@ def test_bluerov2_heavy_values() -> None:
         c, s = math.cos(a), math.sin(a)
         want = [c * 0.12 - s * 0.218, s * 0.12 + c * 0.218, 0.0]
         assert np.allclose(p.thrusters.positions[4 + k], want, atol=1e-6)
-        assert np.allclose(p.thrusters.directions[4 + k], [0, 0, -1])
+        assert np.allclose(p.thrusters.directions[4 + k], [0, 0, 1])
+
+
+def test_bluerov2_heavy_follows_ardusub_motor_convention() -> None:
+    """ArduSub vectored_6dof (MOT_n_DIRECTION = 1): a positive pulse on motors 1-4
+    (front-right, front-left, rear-right, rear-left) pushes aft-starboard, aft-port,
+    forward-starboard, forward-port; on motors 5-8 it pushes down."""
+    p = load_preset("bluerov2-heavy")
+    pos, d = p.thrusters.positions, p.thrusters.directions
+    corners = [(1, 1), (1, -1), (-1, 1), (-1, -1)]  # (sign x, sign y) of motors 1-4
+    pushes = [(-1, 1), (-1, -1), (1, 1), (1, -1)]
+    for k in range(4):
+        assert tuple(np.sign(pos[k][:2]).astype(int)) == corners[k], k
+        assert tuple(np.sign(d[k][:2]).astype(int)) == pushes[k], k
+    assert np.all(d[4:, 2] > 0.99)
 
 
 @pytest.mark.parametrize("name", ["paper-rov", "bluerov2-heavy", "paper-rov-listed-mass"])

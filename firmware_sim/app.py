@@ -76,6 +76,13 @@ class FirmwareSim:
         self._all_links: list[Link] = []
         self._wiring = [ch - 9 for ch in vehicle.thrusters.channels]
         self._wall0 = 0.0
+        self._truth = None
+        if options.truth_log is not None:
+            from rovpilot.record import Recorder
+
+            self._truth = Recorder(options.truth_log, prefix="truth", overflow="block",
+                                   metadata={"source": "firmware_sim", "vehicle": vehicle.name,
+                                             "seed": str(options.seed)})
 
     # --- links --------------------------------------------------------------------------
     def _on_new_link(self, link: Link) -> None:
@@ -139,6 +146,8 @@ class FirmwareSim:
         finally:
             self.hub.flush()
             self.hub.close()
+            if self._truth is not None:
+                self._truth.close()
         s = self.stats
         s.sim_time, s.ticks = self.sim.t, self.sim.ticks
         s.wall_time = time.monotonic() - wall_start
@@ -203,6 +212,12 @@ class FirmwareSim:
         for collision in self.sim.tick(pulses):
             self.stats.collisions += 1
             self.autopilot.text(MAV_SEVERITY_CRITICAL, f"Collision: {collision.face}")
+        if self._truth is not None:
+            from rovpilot.record import messages, topics
+
+            t = self.sim.t
+            self._truth.write(topics.TRUTH, round(t * 1e9),
+                              messages.State(t, self.sim.eta, self.sim.nu))
 
 
 def main(options: SimOptions) -> int:

@@ -28,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stop after this much simulated time")
     parser.add_argument("--sysid", type=int, default=1, help="SYSID_THISMAV (default 1)")
     parser.add_argument("--quiet", action="store_true", help="no statistics on exit")
+    parser.add_argument("--truth-log", metavar="DIR", help="record the true state on "
+                        "/sim/truth (MCAP, truth_NNNN.mcap in DIR) at every tick, stamped "
+                        "with sim time")
 
 
 def options_from_args(args: argparse.Namespace) -> SimOptions:
@@ -50,7 +53,7 @@ def options_from_args(args: argparse.Namespace) -> SimOptions:
         endpoints=args.endpoint or [DEFAULT_ENDPOINT], vehicle=args.vehicle, seed=args.seed,
         world=args.world, speedup=args.speedup, lockstep=args.lockstep,
         lockstep_timeout=args.lockstep_timeout, signing_key=key, duration=args.duration,
-        sysid=args.sysid, quiet=args.quiet)
+        sysid=args.sysid, quiet=args.quiet, truth_log=args.truth_log)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -22,3 +22,4 @@ class SimOptions:
     duration: float | None = None
     sysid: int = 1
     quiet: bool = False
+    truth_log: str | None = None  # directory for /sim/truth (MCAP)

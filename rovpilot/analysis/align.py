@@ -65,8 +65,9 @@ def interpolate(t_src: FloatArray, values: FloatArray, t: FloatArray) -> FloatAr
 class Aligner:
     """Feed batches of both topics in any interleaving; get ``Matched`` blocks out.
 
-    Follower samples before the leader's first sample take its first value; samples after
-    the leader's last one wait for more leader data and are dropped by ``finish``.
+    Follower samples from before the leader's first sample are dropped and counted in
+    ``before`` (e.g. firmware_sim's truth while the daemon was still starting up); samples
+    after the leader's last one wait for more leader data and are dropped by ``finish``.
     """
 
     def __init__(self, leader: str, follower: str) -> None:
@@ -75,6 +76,7 @@ class Aligner:
         self._lead = _Buffer()
         self._follow = _Buffer()
         self.unmatched = 0
+        self.before = 0
 
     def push(self, batch: TopicArrays) -> Iterator[Matched]:
         if batch.topic == self.leader_topic:
@@ -85,6 +87,12 @@ class Aligner:
             return
         if self._lead.t.size == 0 or self._follow.t.size == 0:
             return
+        early = int(np.searchsorted(self._follow.t, self._lead.t[0], side="left"))
+        if early:
+            self.before += early
+            self._follow.keep_from(early)
+            if self._follow.t.size == 0:
+                return
         last = self._lead.t[-1]
         n = int(np.searchsorted(self._follow.t, last, side="right"))
         if n == 0:

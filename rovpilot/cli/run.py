@@ -111,7 +111,9 @@ def run(args: argparse.Namespace) -> int:
     overrides: dict[str, Any] = {
         "system_id": args.system_id, "component_id": args.component_id,
         "rate_hz": args.rate, "configure": True if builtin else args.configure,
-        "set_gcs_sysid": args.set_gcs_sysid, "arm": args.arm, "anchor": args.anchor,
+        "set_gcs_sysid": args.set_gcs_sysid, "arm": args.arm,
+        # firmware_sim's local frame is the tank frame: its corner at the local origin
+        "anchor": args.anchor or ("config" if builtin else None),
         "on_failsafe": args.on_failsafe}
     try:
         params = load_vehicle(args.vehicle or mission.vehicle)
@@ -160,11 +162,15 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
                     mission.vehicle, "--seed", str(args.seed), "--world", str(world)]
         sim_args += ["--lockstep", "--lockstep-timeout", "5"] if lockstep else [
             "--speedup", str(args.speedup)]
+        if lockstep and recorder is not None:  # same time base: the truth beside our log
+            sim_args += ["--truth-log", str(recorder.directory)]
         say("starting firmware_sim (" + ("lockstep" if lockstep else
                                           f"real time x{args.speedup:g}") + ")")
         child = spawn(sim_args)
         stack.callback(child.stop)
         url = f"tcp:127.0.0.1:{child.tcp_port}"
+    else:
+        child = None
     say(f"connecting to {url} as {settings.system_id}/{settings.component_id}")
     try:
         link = VehicleLink(url, time.monotonic, system_id=settings.system_id,
@@ -195,6 +201,8 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
     link.close()
     if recorder is not None:
         recorder.close()
+    if child is not None:
+        child.stop()  # firmware_sim closes its truth log
     summary: dict[str, Any] = {
         "exit_code": int(result.code), "result": result.kind, "detail": result.detail,
         "flown_s": result.flown, "wall_s": wall, "neutral_confirmed": result.neutral_confirmed,
@@ -205,8 +213,12 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
     code = result.code
     analysis = None
     if recorder is not None and result.flown > 0:
+        paths = list(recorder.paths)
+        if builtin and lockstep:  # firmware_sim's truth, on the same time base
+            paths += sorted(recorder.directory.glob("truth_*.mcap"))
+            summary["log"] = [str(p) for p in paths]
         try:
-            analysis, _ = analyze_run(recorder.paths, progress=False)
+            analysis, _ = analyze_run(paths, progress=False)
         except Exception as exc:  # analysis is a report; a failure must not hide the run
             say(f"analysis failed: {exc}")
     if args.json:

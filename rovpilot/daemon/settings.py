@@ -74,7 +74,7 @@ class DaemonSettings:
     anchor: str = "start"
     tank_origin_local: tuple[float, float] = (0.0, 0.0)
     tank_yaw_local_deg: float = 0.0
-    start_tolerance_m: float = 0.3
+    start_tolerance_m: float = 0.1
     start_tolerance_deg: float = 10.0
     transit_speed: float = 0.2
     hold_after_s: float = 5.0

@@ -66,10 +66,24 @@ class SimProcess:
         return err
 
 
-def spawn(args: Sequence[str], timeout: float = 30.0) -> SimProcess:
-    """Start ``python -m firmware_sim ARGS`` and wait until it prints ``ready``."""
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the parent dies (Linux prctl), so a
+    killed companion does not leave its simulator running."""
+    import ctypes
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+
+
+def spawn(args: Sequence[str], timeout: float = 30.0, *,
+          die_with_parent: bool = False) -> SimProcess:
+    """Start ``python -m firmware_sim ARGS`` and wait until it prints ``ready``;
+    ``die_with_parent``: the child gets SIGTERM if this process dies (Linux)."""
     proc = subprocess.Popen([sys.executable, "-m", "firmware_sim", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_die_with_parent if die_with_parent and
+                            sys.platform.startswith("linux") else None)
     sim = SimProcess(proc)
     assert proc.stdout is not None
     fd = proc.stdout.fileno()

@@ -164,10 +164,10 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
             "--speedup", str(args.speedup)]
         if lockstep and recorder is not None:  # same time base: the truth beside our log
             sim_args += ["--truth-log", str(recorder.directory)]
-        say("starting firmware_sim (" + ("lockstep" if lockstep else
-                                          f"real time x{args.speedup:g}") + ")")
-        child = spawn(sim_args)
+        child = spawn(sim_args, die_with_parent=True)
         stack.callback(child.stop)
+        say(f"firmware_sim started (pid {child.process.pid}, " + (
+            "lockstep" if lockstep else f"real time x{args.speedup:g}") + ")")
         url = f"tcp:127.0.0.1:{child.tcp_port}"
     else:
         child = None

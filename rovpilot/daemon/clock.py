@@ -18,11 +18,15 @@ from typing import Any
 from rovpilot.daemon.exceptions import LinkLostError
 from rovpilot.daemon.vehicle_link import VehicleLink
 
+#: Real time: the last part (s) of each wait is spent on the clock rather than in select().
+SPIN_S = 0.001
+
 
 @dataclass(frozen=True)
 class Tick:
     """One control period: loop time ``t`` (s), when it was due (``scheduled``, s of loop
-    time) and the wall time (monotonic s) it began."""
+    time) and the wall time (monotonic s) the loop woke for it: ``t - scheduled`` is the
+    period's jitter, measured before the pending telemetry is read."""
 
     t: float
     scheduled: float
@@ -53,19 +57,20 @@ class RealtimeDriver:
         while True:
             now = time.monotonic()
             link.heartbeat(now)
-            if now >= due:
+            if now >= due - SPIN_S:
                 break
-            link.poll(min(due - now, 0.05))
-        # newest telemetry: take whatever already arrived, without waiting
-        link.poll(0.0)
-        now = time.monotonic()
-        late = now - due
+            link.poll(min(due - SPIN_S - now, 0.05))
+        while time.monotonic() < due:  # the last stretch on the clock: no select() latency
+            pass
+        woke = time.monotonic()
+        late = woke - due
         if late > self.period:
             skipped = int(late // self.period)
             self.overruns += skipped
             due += skipped * self.period
         self.next_due = due + self.period
-        return Tick(now, due, now)
+        link.poll(0.0)  # the newest telemetry: whatever already arrived, without waiting
+        return Tick(woke, due, woke)
 
 
 class LockstepDriver:

@@ -11,6 +11,7 @@ real clock and recorded on /timing.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable
@@ -304,6 +305,8 @@ class Daemon:
         try:
             self.check(f"warm-up: compiled kernels ready in {self.warm_up():.2f} s")
             startup.run(self)
+            gc.collect()
+            gc.freeze()  # the set-up objects need no more scanning: shorter GC pauses
             self.link.state = MAV_STATE_ACTIVE
             self._fly()
             result.kind = "completed"
@@ -341,15 +344,22 @@ class Daemon:
         return result
 
     # --- neutral periods -------------------------------------------------------------------------
+    def send_neutral(self, t: float) -> None:
+        """1500 us on every thruster channel, recorded on /thrusters/command."""
+        neutral = [esc.NEUTRAL_US] * len(self.channels)
+        self.link.override(self.channels, neutral)
+        self.supervisor.commanded(t, tuple(neutral))
+        n = len(self.channels)
+        self._write(tp.THRUSTER_COMMAND, t, msg.Thrusters(t, [0.0] * n, neutral,
+                                                          [False] * n))
+
     def neutral_ticks(self, duration: float) -> Tick:
         """Send neutral on every channel for ``duration`` s of loop time; the last tick."""
-        neutral = [esc.NEUTRAL_US] * len(self.channels)
         tick = self.driver.next_tick()
         end = tick.t + duration
         while True:
             self._heartbeat(tick.t)
-            self.link.override(self.channels, neutral)
-            self.supervisor.commanded(tick.t, tuple(neutral))
+            self.send_neutral(tick.t)
             if tick.t >= end:
                 return tick
             tick = self.driver.next_tick()
@@ -365,21 +375,20 @@ class Daemon:
         link = self.link
         if not link.connected:
             return False
-        neutral = [esc.NEUTRAL_US] * len(self.channels)
         confirmed = False
         try:
-            self.link.override(self.channels, neutral)
-            tick = self.driver.next_tick()
+            tick = Tick(self.driver.now(), self.driver.now(), time.monotonic())
+            self.send_neutral(tick.t)  # at once: within the period the failsafe was found in
             self._servo_after = tick.t + 0.05
             self._neutral_seen = False
             deadline = time.monotonic() + self.s.neutral_confirm_s
             while time.monotonic() < deadline:
+                tick = self.driver.next_tick()
                 self._heartbeat(tick.t)
-                link.override(self.channels, neutral)
+                self.send_neutral(tick.t)
                 if self._neutral_seen:
                     confirmed = True
                     break
-                tick = self.driver.next_tick()
             self.event(tick.t, "neutral", "SERVO_OUTPUT_RAW shows 1500 us on every thruster"
                        if confirmed else "neutral sent; SERVO_OUTPUT_RAW did not confirm it "
                        f"within {self.s.neutral_confirm_s:g} s")
@@ -396,7 +405,7 @@ class Daemon:
                 while self.stop_request is None:
                     tick = self.driver.next_tick()
                     self._heartbeat(tick.t)
-                    link.override(self.channels, neutral)
+                    self.send_neutral(tick.t)
         except (LinkLostError, OSError):
             pass
         return confirmed
@@ -470,7 +479,6 @@ class Daemon:
                 self.pending_pause = None
             if plan.done(t):
                 return
-            c0 = time.perf_counter()
             est = self.navigator.estimate(t)
             sigma = float(self.navigator.position_sigma().max())
             fs = self.supervisor.check(t, est, sigma, self._saturated, t - self._hb_t)
@@ -485,7 +493,7 @@ class Daemon:
             pwm = [int(p) for p in out.pwm]
             self.link.override(self.channels, pwm)
             sent_wall = time.monotonic()
-            compute = time.perf_counter() - c0
+            compute = sent_wall - tick.wall  # read pending telemetry .. override sent
             self.supervisor.commanded(t, tuple(pwm))
             self._saturated = out.saturated
             self._record_step(t, tick, prev, est, out, compute, sent_wall)

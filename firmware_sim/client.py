@@ -50,8 +50,10 @@ class SimProcess:
         raise LookupError("firmware_sim has no pty endpoint")
 
     def stop(self, timeout: float = 5.0) -> str:
-        """Terminate (then kill) the child; returns its stderr."""
+        """Terminate (then kill) the child; returns its stderr (empty when stopped already)."""
         proc = self.process
+        if proc.stderr is not None and proc.stderr.closed:
+            return ""
         if proc.poll() is None:
             proc.terminate()
             try:

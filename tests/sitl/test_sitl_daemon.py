@@ -1,0 +1,311 @@
+"""SITL tests of the daemon: ``rovpilot run`` as its own process, flying missions over
+MAVLink against firmware_sim (another process: the daemon's built-in child, or one started
+here) in lockstep or real time. Every process started here is stopped here."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from rovpilot.record import messages as m
+from rovpilot.record.reader import LogReader
+
+pytestmark = pytest.mark.sitl
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "sitl"
+RUN = [sys.executable, "-m", "rovpilot", "run"]
+
+
+def run_daemon(*args: str, timeout: float = 240.0) -> tuple[int, dict, str]:
+    """``rovpilot run ARGS --json``: (exit code, JSON result, stderr)."""
+    proc = subprocess.run([*RUN, *args, "--json", "--no-progress"], capture_output=True,
+                          text=True, timeout=timeout)
+    try:
+        result = json.loads(proc.stdout.strip().splitlines()[-1]) if proc.stdout.strip() \
+            else {}
+    except json.JSONDecodeError:
+        result = {}
+    return proc.returncode, result, proc.stderr
+
+
+class Daemon:
+    """A ``rovpilot run`` process whose stderr lines are read as they come."""
+
+    def __init__(self, *args: str) -> None:
+        self.proc = subprocess.Popen([*RUN, *args, "--no-progress"], stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE)
+        self.lines: list[str] = []
+        self._seen = 0
+        self._buf = b""
+
+    def wait_line(self, pattern: str, timeout: float = 60.0) -> str:
+        """The first stderr line matching ``pattern``; fails with what was seen."""
+        assert self.proc.stderr is not None
+        fd = self.proc.stderr.fileno()
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for line in self.lines[self._seen:]:
+                self._seen += 1
+                if re.search(pattern, line):
+                    return line
+            ready, _, _ = select.select([fd], [], [], 0.1)
+            if ready:
+                chunk = os.read(fd, 65536)
+                if not chunk:
+                    break
+                self._buf += chunk
+                *done, self._buf = self._buf.split(b"\n")
+                self.lines += [b.decode(errors="replace") for b in done]
+        raise AssertionError(f"no line matching {pattern!r}; seen:\n" + "\n".join(self.lines))
+
+    def finish(self, timeout: float = 30.0) -> int:
+        """Wait for the exit code (killing the process if it does not end); the rest of
+        stderr goes to ``lines``."""
+        try:
+            code = self.proc.wait(timeout)
+            assert self.proc.stderr is not None
+            rest = self._buf + self.proc.stderr.read()
+            self.lines += [b.decode(errors="replace") for b in rest.split(b"\n")]
+            self._buf = b""
+            return code
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(5)
+            raise
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(5)
+        for stream in (self.proc.stdout, self.proc.stderr):
+            if stream:
+                stream.close()
+
+
+@pytest.fixture
+def daemons() -> Iterator[list[Daemon]]:
+    started: list[Daemon] = []
+    yield started
+    for d in started:
+        d.stop()
+
+
+def _events(paths: list[str]) -> list[tuple[int, m.Event]]:
+    return LogReader(paths).read_messages("/events", m.Event)
+
+
+def _pid_gone(pid: int, timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+# --- missions flown end to end ---------------------------------------------------------------
+
+@pytest.mark.parametrize("mission", ["speed_z_0.15", "speed_x_0.50", "speed_y_0.50",
+                                     "line_arc_turn"])
+def test_mission_flown_over_mavlink_in_lockstep(mission: str, tmp_path: Path) -> None:
+    code, result, err = run_daemon(str(DATA / f"{mission}.toml"), "--log", str(tmp_path))
+    assert code == 0, err
+    assert result["result"] == "completed" and result["neutral_confirmed"], result
+    assert any("outputs follow the overrides" in c for c in result["startup"])
+    a = result["analysis"]
+    assert a["actual_topic"] == "/sim/truth"  # judged against firmware_sim's truth
+    # the files open with the mcap package's own reader, summary and all
+    for path in result["log"]:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            assert summary is not None and summary.statistics.message_count > 0
+    topics = LogReader(result["log"]).message_counts()
+    for topic in ("/telemetry/attitude", "/telemetry/imu", "/telemetry/depth",
+                  "/thrusters/command", "/thrusters/output", "/timing", "/sim/truth"):
+        assert topics.get(topic, 0) > 0, (topic, topics)
+    if mission.startswith("speed"):
+        (seg,) = [s for s in a["speed_segments"] if s["v_set"] > 0]
+        assert seg["speed_error"] <= 0.05, seg  # S2: within 5 % of the set speed
+    else:
+        assert a["cross_track"]["rms"] <= 0.05, a["cross_track"]  # S3 at 0.15 m/s
+        assert math.sqrt(a["mse"][2]) <= 0.05, a["mse"]
+    assert result["telemetry"]["link"]["bad_frames"] == 0
+
+
+def test_sim_and_run_agree_on_the_same_mission(tmp_path: Path) -> None:
+    """In process and over MAVLink the same mission and seed give the same tracking within
+    1 cm of cross-track RMS and 1 % of speed error: the chain (control step, decoder,
+    navigator feed, PWM) is shared, but the sensors are not the same realisation (firmware_sim
+    draws its own noise; it has one sonar where the in-process suite has three) and the
+    vehicle drifts for ~2 s during the daemon's start-up checks."""
+    mission = str(DATA / "line_arc_turn.toml")
+    code, run, err = run_daemon(mission, "--log", str(tmp_path / "run"), "--seed", "3")
+    assert code == 0, err
+    sim = subprocess.run([sys.executable, "-m", "rovpilot", "sim", mission, "--seed", "3",
+                          "--json", "--no-progress", "--log", str(tmp_path / "sim")],
+                         capture_output=True, text=True, timeout=240)
+    assert sim.returncode == 0, sim.stderr
+    s = json.loads(sim.stdout)
+    r = run["analysis"]
+    assert abs(s["cross_track"]["rms"] - r["cross_track"]["rms"]) <= 0.01, (s["cross_track"],
+                                                                          r["cross_track"])
+    for a, b in zip(s["speed_segments"], r["speed_segments"], strict=True):
+        assert a["kind"] == b["kind"]
+        if a["v_set"] > 0:
+            assert abs(a["speed_error"] - b["speed_error"]) <= 0.01, (a, b)
+
+
+# --- start-up refusals --------------------------------------------------------------------------
+
+def test_wrong_sysid_is_refused_before_arming(start_sim, tmp_path: Path) -> None:
+    sim = start_sim("--lockstep")
+    code, result, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--connect",
+                                   f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep",
+                                   "--configure", "--system-id", "254", "--log", str(tmp_path))
+    assert code == 3, err
+    assert "obeys overrides from system 255" in result["detail"]
+    assert "--set-gcs-sysid" in result["detail"]
+    assert not any(c.startswith("arm:") for c in result["startup"])
+
+
+def test_wrong_servo_function_is_refused_before_arming(start_sim, tmp_path: Path) -> None:
+    sim = start_sim("--lockstep")
+    code, result, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--connect",
+                                   f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep",
+                                   "--log", str(tmp_path))
+    assert code == 3, err
+    assert "not RC passthrough" in result["detail"] and "SERVO1_FUNCTION = 33" in \
+        result["detail"]
+
+
+def test_no_autopilot_fails_with_a_clear_message(tmp_path: Path) -> None:
+    import socket
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)  # accepts, never speaks MAVLink
+    try:
+        port = srv.getsockname()[1]
+        proc = subprocess.run([*RUN, str(DATA / "speed_z_0.15.toml"), "--connect",
+                               f"tcp:127.0.0.1:{port}", "--log", "none", "--no-progress",
+                               "--config", str(_config(tmp_path, "heartbeat_wait_s = 2.0"))],
+                              capture_output=True, text=True, timeout=60)
+    finally:
+        srv.close()
+    assert proc.returncode == 3
+    assert "no HEARTBEAT from an autopilot within 2 s" in proc.stderr
+
+
+def _config(tmp_path: Path, *lines: str) -> Path:
+    path = tmp_path / "daemon.toml"
+    path.write_text("[daemon]\n" + "\n".join(lines) + "\n")
+    return path
+
+
+# --- failsafes and signals ----------------------------------------------------------------------
+
+def test_link_loss_gives_neutral_within_one_period(start_sim, daemons, tmp_path: Path) -> None:
+    sim = start_sim("--speedup", "1")  # real time: the daemon schedules on its own clock
+    d = Daemon(str(DATA / "speed_x_0.50.toml"), "--connect", f"tcp:127.0.0.1:{sim.tcp_port}",
+               "--configure", "--log", str(tmp_path))
+    daemons.append(d)
+    d.wait_line(r"flying sitl-x-0.50")
+    time.sleep(2.0)
+    os.kill(sim.process.pid, signal.SIGSTOP)  # the autopilot freezes: no more telemetry
+    try:
+        code = d.finish(30)
+    finally:
+        os.kill(sim.process.pid, signal.SIGCONT)
+    assert code == 4, "\n".join(d.lines)
+    paths = sorted(str(p) for p in tmp_path.glob("run_*.mcap"))
+    events = _events(paths)
+    (fs,) = [e for _, e in events if e.kind == "failsafe"]
+    assert "stale_telemetry" in fs.detail
+    commands = LogReader(paths).read_messages("/thrusters/command", m.Thrusters)
+    after = [c for _, c in commands if c.t >= fs.t - 1e-9]
+    assert after, "no command after the failsafe"
+    assert after[0].t - fs.t <= 0.02 + 1e-6  # within one 50 Hz period
+    assert all(p == 1500 for c in after for p in c.pwm)
+
+
+def test_lockstep_autopilot_killed_is_a_link_loss(start_sim, daemons, tmp_path: Path) -> None:
+    sim = start_sim("--lockstep")
+    d = Daemon(str(DATA / "speed_x_0.50.toml"), "--connect", f"tcp:127.0.0.1:{sim.tcp_port}",
+               "--lockstep", "--configure", "--log", str(tmp_path))
+    daemons.append(d)
+    d.wait_line(r"flying sitl-x-0.50")
+    time.sleep(0.5)
+    sim.process.kill()
+    assert d.finish(30) == 5, "\n".join(d.lines)
+    events = _events(sorted(str(p) for p in tmp_path.glob("run_*.mcap")))
+    assert any(e.kind == "failsafe" and "link_lost" in e.detail for _, e in events)
+
+
+def test_sigterm_gives_neutral_and_a_complete_log(daemons, tmp_path: Path) -> None:
+    d = Daemon(str(DATA / "speed_x_0.50.toml"), "--log", str(tmp_path))
+    daemons.append(d)
+    pid = int(d.wait_line(r"firmware_sim started \(pid \d+").split("pid ")[1].split(",")[0])
+    d.wait_line(r"flying sitl-x-0.50")
+    time.sleep(0.5)
+    d.proc.send_signal(signal.SIGTERM)
+    assert d.finish(60) == 6, "\n".join(d.lines)
+    paths = sorted(str(p) for p in tmp_path.glob("run_*.mcap"))
+    with open(paths[0], "rb") as f:
+        assert make_reader(f).get_summary() is not None  # closed properly
+    events = _events(paths)
+    kinds = {e.kind: e.detail for _, e in events}
+    assert "SIGTERM" in kinds["stop"]
+    assert kinds["neutral"].startswith("SERVO_OUTPUT_RAW shows 1500")
+    assert _pid_gone(pid), "firmware_sim still running"
+
+
+def test_sigkill_leaves_a_recoverable_log(daemons, tmp_path: Path) -> None:
+    d = Daemon(str(DATA / "speed_x_0.50.toml"), "--log", str(tmp_path))
+    daemons.append(d)
+    pid = int(d.wait_line(r"firmware_sim started \(pid \d+").split("pid ")[1].split(",")[0])
+    d.wait_line(r"flying sitl-x-0.50")
+    time.sleep(1.5)
+    d.proc.kill()
+    d.finish(10)
+    try:
+        assert _pid_gone(pid), "firmware_sim outlived its daemon"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    paths = sorted(str(p) for p in tmp_path.glob("run_*.mcap"))
+    reader = LogReader(paths)
+    refs = reader.read_topics(["/reference/state"])["/reference/state"]
+    assert len(refs) > 10
+    assert any(r.recovered for r in reader.reports)
+    check = subprocess.run([sys.executable, "-m", "rovpilot", "log", "check", *paths],
+                           capture_output=True, text=True, timeout=60)
+    assert "recover" in (check.stdout + check.stderr).lower()
+
+
+@pytest.mark.slow
+def test_realtime_run_meets_the_jitter_figure(tmp_path: Path) -> None:
+    """20 s of vehicle time at speed-up 1 against a real-time firmware_sim: the period's
+    jitter p99 within 2 ms (the benchmark figure)."""
+    code, result, err = run_daemon(str(DATA / "speed_y_0.50.toml"), "--realtime",
+                                   "--log", str(tmp_path), timeout=120)
+    assert code == 0, err
+    loop = result["loop"]
+    assert result["flown_s"] >= 20.0
+    assert loop["jitter_ms"]["p99"] <= 2.0, loop
+    assert loop["compute_ms"]["p99"] <= 5.0, loop

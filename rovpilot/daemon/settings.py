@@ -46,7 +46,9 @@ class DaemonSettings:
     between the hull and the tank's walls and floor; ``max_depth`` (m; None: the tank's).
     ``anchor``: "start" (the mission start is where the vehicle is) or "config" (the tank
     corner lies at ``tank_origin_local`` m, rotated ``tank_yaw_local_deg``, in the
-    autopilot's LOCAL_POSITION_NED frame).
+    autopilot's LOCAL_POSITION_NED frame). ``position_wait_s``: wait up to this long for
+    LOCAL_POSITION_NED before flying (ArduSub's EKF gives a horizontal position ~40 s after
+    boot); without one the horizontal estimate drifts until ``max_position_sigma``.
     """
 
     system_id: int = 255
@@ -79,6 +81,7 @@ class DaemonSettings:
     transit_speed: float = 0.2
     hold_after_s: float = 5.0
     use_position: bool = False
+    position_wait_s: float = 0.0
     ground_pressure: float | None = None
     neutral_confirm_s: float = 2.0
 

@@ -58,6 +58,7 @@ def run(d: Daemon) -> None:
     override_time(d)
     depth_calibration(d)
     request_streams(d)
+    wait_for_position(d)
     measure(d)
     if s.arm:
         result = link.command(400, 1)
@@ -181,6 +182,23 @@ def request_streams(d: Daemon) -> None:
     if fallback:
         line += "; by REQUEST_DATA_STREAM: " + ", ".join(fallback)
     d.check(line)
+
+
+def wait_for_position(d: Daemon) -> None:
+    """Neutral commands until LOCAL_POSITION_NED arrives, up to ``position_wait_s``."""
+    from rovpilot.samples import PositionSample
+
+    limit = d.s.position_wait_s
+    if limit <= 0.0 or PositionSample in d.latest:
+        return
+    waited = 0.0
+    while waited < limit and PositionSample not in d.latest:
+        d.neutral_ticks(1.0)
+        waited += 1.0
+    d.check(f"position: LOCAL_POSITION_NED after {waited:.0f} s of waiting"
+            if PositionSample in d.latest else
+            f"position: no LOCAL_POSITION_NED within {limit:g} s: the horizontal estimate "
+            "will drift (dead reckoning on the IMU)")
 
 
 def measure(d: Daemon) -> None:

@@ -1,0 +1,110 @@
+"""The daemon against the real ArduPilot ArduSub SITL (vectored_6dof, BlueROV2 Heavy-like),
+when its bundle is present: ``ROVPILOT_ARDUSUB_SITL`` names the bundle's folder (the one
+holding ``run``); by default ``shared/ardusub-sitl`` beside the repository is tried. Skipped
+with the reason when neither exists. ArduSub runs in real time (it has no lockstep), so the
+daemon schedules on its own clock; ArduSub's physics differ from the bluerov2-heavy preset
+(symmetric thrust curve, no added mass, stiffer restoring torque): a model-mismatch test.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.sitl, pytest.mark.slow]
+
+REPO = Path(__file__).resolve().parents[2]
+DATA = REPO / "tests" / "data" / "sitl"
+
+
+def _bundle() -> Path | None:
+    for candidate in (os.environ.get("ROVPILOT_ARDUSUB_SITL"),
+                      str(REPO.parent / "shared" / "ardusub-sitl")):
+        if candidate and (Path(candidate) / "run").is_file():
+            return Path(candidate)
+    return None
+
+
+def _free_base_port() -> int:
+    """A port P with P, P+2 and P+3 free on 127.0.0.1 (ArduSub SITL needs all three)."""
+    for base in range(5900, 6500, 10):
+        ok = True
+        for p in (base, base + 2, base + 3, base - 259):
+            with socket.socket() as s:
+                try:
+                    s.bind(("127.0.0.1", p))
+                except OSError:
+                    ok = False
+                    break
+        if ok:
+            return base
+    raise RuntimeError("no free port range for ArduSub SITL")
+
+
+@pytest.fixture
+def ardusub() -> Iterator[int]:
+    """ArduSub SITL on a free port at sea level (home altitude 0: pressures then read
+    like a real dive); stopped after the test. Yields the TCP port."""
+    bundle = _bundle()
+    if bundle is None:
+        pytest.skip("ArduSub SITL bundle not found (set ROVPILOT_ARDUSUB_SITL to its folder)")
+    port = _free_base_port()
+    proc = subprocess.Popen([str(bundle / "run"), "--port", str(port), "--speedup", "1",
+                             "--home", "-35.363262,149.165237,0,0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        assert proc.stdout is not None
+        deadline = time.monotonic() + 60
+        buf = b""
+        while b"ardusub-sitl: ready" not in buf:
+            if time.monotonic() > deadline or proc.poll() is not None:
+                pytest.fail(f"ArduSub SITL did not start: {buf.decode(errors='replace')}")
+            if select.select([proc.stdout], [], [], 0.5)[0]:
+                buf += os.read(proc.stdout.fileno(), 4096)
+        yield port
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+        if proc.stdout:
+            proc.stdout.close()
+
+
+def test_daemon_starts_up_and_flies_on_ardusub_sitl(ardusub: int, tmp_path: Path) -> None:
+    mission = tmp_path / "short.toml"
+    mission.write_text((DATA / "speed_x_0.50.toml").read_text().replace(
+        'vehicle = "paper-rov"', 'vehicle = "bluerov2-heavy"').replace(
+        "to = [15.0, 3.0]", "to = [8.0, 3.0]").replace("speed = 0.50", "speed = 0.30"))
+    config = tmp_path / "daemon.toml"
+    # ArduSub's EKF has a horizontal position ~40 s after boot: wait for it, as on a dive
+    config.write_text("[daemon]\nposition_wait_s = 90.0\n")
+    proc = subprocess.run([sys.executable, "-m", "rovpilot", "run", str(mission), "--connect",
+                           f"tcp:127.0.0.1:{ardusub}", "--configure", "--config", str(config),
+                           "--log", str(tmp_path), "--json", "--no-progress"],
+                          capture_output=True, text=True, timeout=240)
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    checks = "\n".join(result["startup"])
+    # the start-up sequence against the real thing: 4.7 parameter names, streams, outputs
+    assert "MAV_GCS_SYSID = 255" in checks
+    assert "BARO2_GND_PRESS" in checks
+    assert "outputs follow the overrides: SERVO_OUTPUT_RAW reads 1500" in checks
+    assert "position: LOCAL_POSITION_NED after" in checks
+    assert proc.returncode == 0, proc.stderr
+    assert result["neutral_confirmed"]
+    a = result["analysis"]
+    # a model-mismatch test: tracked on ArduSub's own telemetry (no truth available)
+    assert a["actual_topic"] == "/estimate/state"
+    assert max(a["max_deviation"][:3]) < 0.25, a["max_deviation"]
+    assert a["max_angle_error_deg"] < 30.0

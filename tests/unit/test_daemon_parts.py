@@ -1,0 +1,284 @@
+"""The daemon's I/O-free parts: control step, flight plan, tank frame, navigator feed,
+supervisor, settings; and its MAVLink link against a misbehaving peer on loopback."""
+
+from __future__ import annotations
+
+import math
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from rovpilot.control import make_controller
+from rovpilot.daemon.exceptions import StartupError
+from rovpilot.daemon.settings import DaemonSettings, load_settings
+from rovpilot.daemon.supervisor import Supervisor
+from rovpilot.daemon.vehicle_link import VehicleLink
+from rovpilot.estimation import Navigator
+from rovpilot.estimation.feed import NavigatorFeed, TankFrame
+from rovpilot.exceptions import ConfigError
+from rovpilot.link.transport import encode_frame
+from rovpilot.mission import loads_mission
+from rovpilot.pilot import ControlStep
+from rovpilot.pilot.plan import FlightPlan, Transit
+from rovpilot.samples import AttitudeSample, DepthSample, PositionSample
+from rovpilot.typedefs import Reference, StateEstimate
+from rovpilot.vehicle import VehicleModel, esc, load_vehicle
+from rovpilot.vehicle.allocation import Allocator
+from rovpilot.world import cabin
+
+MISSION = """
+format = 1
+name = "t"
+vehicle = "paper-rov"
+[tank]
+name = "cabin"
+[start]
+position = [5.0, 5.0, 2.0]
+heading = 0
+[[segment]]
+type = "line"
+to = [7.0, 5.0]
+speed = 0.3
+"""
+
+
+class _Fixed:
+    def __init__(self, eta: tuple[float, ...]) -> None:
+        self.ref = Reference()
+        self.ref.eta[:] = eta
+        self.duration = 10.0
+
+    def sample(self, t: float) -> Reference:
+        return self.ref
+
+
+def _step(params_name: str = "paper-rov") -> ControlStep:
+    params = load_vehicle(params_name)
+    ctrl = make_controller("mdsmac", VehicleModel(params))
+    return ControlStep(ctrl, _Fixed((1.0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+                       allocator=Allocator.from_params(params), params=params)
+
+
+# --- the control step --------------------------------------------------------------------
+
+def test_control_step_gives_integer_pwm_on_the_preset_channels() -> None:
+    step = _step()
+    out = step(0.0, StateEstimate())
+    assert out.pwm is not None and out.pwm.dtype.kind == "i"
+    assert out.channels == tuple(range(9, 17))
+    assert np.all((out.pwm >= esc.PWM_MIN_US) & (out.pwm <= esc.PWM_MAX_US))
+    # the thrust the ESCs give for those pulses is the commanded one to the PWM resolution
+    back = esc.thrust_from_pulses(out.pwm, step.voltage)
+    assert out.thrust is not None
+    assert np.allclose(back, out.thrust, atol=0.6)
+    assert np.all(step.neutral(0.0).pwm == esc.NEUTRAL_US)
+
+
+def test_supply_limit_is_a_saturation_the_controller_sees() -> None:
+    step = _step()
+    step.supply_limit_a = 5.0  # far below what a 1 m step asks for
+    out = step(0.0, StateEstimate())
+    assert out.supply_scale < 1.0
+    assert out.flags is not None and out.flags.all() and out.saturated
+
+
+def test_no_pulse_is_no_thrust() -> None:
+    assert esc.thrust_from_pulses([0, 1500], 16.0).tolist() == [0.0, 0.0]
+
+
+# --- flight plan, transit -------------------------------------------------------------------
+
+def test_transit_goes_from_the_vehicle_to_the_start_then_turns() -> None:
+    start = np.array([5.0, 5.0, 0.5, 0, 0, 0.0])
+    end = np.array([6.0, 5.0, 2.0, 0, 0, math.pi / 2])
+    tr = Transit(start, end, speed=0.2)
+    assert np.allclose(tr.sample(0.0).eta, start)
+    last = tr.sample(tr.duration)
+    assert np.allclose(last.eta, end, atol=1e-9)
+    assert np.allclose(last.eta_dot, 0.0, atol=1e-9)
+    mid = tr.sample(tr.line.duration / 2)
+    assert np.linalg.norm(mid.eta_dot[:3]) == pytest.approx(0.2, rel=1e-6)
+
+
+def test_plan_pause_holds_still_and_resume_carries_on() -> None:
+    mission = loads_mission(MISSION)
+    traj = mission.trajectory()
+    plan = FlightPlan(traj, t0=100.0, hold_after=2.0)
+    assert plan.phase(100.0) == "mission"
+    moving = plan.sample(105.0).eta.copy()
+    assert plan.pause(105.0) and not plan.pause(106.0)
+    held = plan.sample(110.0)
+    assert np.allclose(held.eta, moving) and np.allclose(held.eta_dot, 0.0)
+    assert plan.resume(110.0)
+    assert np.allclose(plan.sample(110.0).eta, moving)
+    assert plan.mission_t0 == pytest.approx(105.0)
+    assert not plan.done(100.0 + traj.duration + 1.0)
+    assert plan.done(100.0 + 5.0 + traj.duration + 2.0)
+
+
+# --- tank frame and navigator feed ------------------------------------------------------------
+
+@given(st.floats(-50, 50), st.floats(-50, 50), st.floats(-3.1, 3.1), st.floats(-3.1, 3.1))
+def test_anchored_frame_puts_the_vehicle_at_the_mission_start(x: float, y: float,
+                                                               yaw_local: float,
+                                                               yaw_tank: float) -> None:
+    f = TankFrame.anchored((x, y), yaw_local, (5.0, 6.0), yaw_tank)
+    assert f.xy(x, y) == pytest.approx((5.0, 6.0), abs=1e-9)
+    # a step along the local heading is a step along the tank heading
+    px, py = f.xy(x + math.cos(yaw_local), y + math.sin(yaw_local))
+    assert (px - 5.0, py - 6.0) == pytest.approx((math.cos(yaw_tank), math.sin(yaw_tank)),
+                                                 abs=1e-9)
+
+
+def test_feed_routes_samples_into_the_navigator() -> None:
+    nav = Navigator(tank=cabin())
+    nav.reset(0.0, np.array([5.0, 5.0, 2.0, 0, 0, 0]))
+    feed = NavigatorFeed(nav, TankFrame((1.0, 0.0), 0.0), use_position=True)
+    assert feed.apply(AttitudeSample(0.1, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0))
+    for k in range(500):
+        t = 0.1 + k * 0.02
+        feed.apply(AttitudeSample(t, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0))
+        feed.apply(DepthSample(t, 3.0, 0.0, 15.0))
+        feed.apply(PositionSample(t, (5.0, 5.0, 3.0), (0.0, 0.0, 0.0)))
+    est = nav.estimate(10.1)
+    assert est.eta[5] == pytest.approx(0.3)
+    assert est.eta[2] == pytest.approx(3.0, abs=0.05)
+    assert est.eta[0] == pytest.approx(6.0, abs=0.05)  # local x 5 + tank origin 1
+
+
+# --- supervisor ---------------------------------------------------------------------------
+
+def _sup(**kw: object) -> Supervisor:
+    s = Supervisor(DaemonSettings(**kw), cabin(), (0.6, 0.5, 0.4))  # type: ignore[arg-type]
+    for kind in ("attitude", "imu", "depth"):
+        s.seen(kind, 10.0)
+    return s
+
+
+def _est(*eta: float, valid: bool = True) -> StateEstimate:
+    e = StateEstimate(valid=valid)
+    e.eta[:] = eta
+    return e
+
+
+GOOD = (5.0, 5.0, 2.0, 0.0, 0.0, 0.0)
+
+
+def test_supervisor_flies_on_when_all_is_well() -> None:
+    assert _sup().check(10.1, _est(*GOOD), 0.1, False, 0.5) is None
+
+
+@pytest.mark.parametrize(("change", "kind", "words"), [
+    ({"t": 10.5}, "stale_telemetry", "attitude telemetry 0.50 s old"),
+    ({"hb": 4.0}, "link_lost", "no autopilot HEARTBEAT for 4.0 s"),
+    ({"eta": (5, 5, 2, 1.2, 0, 0)}, "capsize", "roll 69 deg"),
+    ({"eta": (5, 5, 2, math.nan, 0, 0)}, "estimator", "not finite"),
+    ({"valid": False}, "estimator", "invalid"),
+    ({"sigma": 3.0}, "estimator", "position uncertainty 3.00 m"),
+    ({"eta": (0.2, 5, 2, 0, 0, 0)}, "limit", "x = 0 wall"),
+    ({"eta": (5, 5, 14.4, 0, 0, 0)}, "limit", "depth limit"),
+])
+def test_each_failsafe_says_what_it_saw(change: dict, kind: str, words: str) -> None:
+    fs = _sup().check(change.get("t", 10.1), _est(*change.get("eta", GOOD),
+                                                  valid=change.get("valid", True)),
+                      change.get("sigma", 0.1), False, change.get("hb", 0.5))
+    assert fs is not None and fs.kind == kind and words in fs.detail, fs
+
+
+def test_sustained_saturation_and_outputs_that_do_not_follow() -> None:
+    sup = _sup(saturation_limit_s=1.0)
+    assert sup.check(10.1, _est(*GOOD), 0.1, True, 0.5) is None
+    for kind in ("attitude", "imu", "depth"):
+        sup.seen(kind, 11.2)
+    fs = sup.check(11.2, _est(*GOOD), 0.1, True, 0.5)
+    assert fs is not None and fs.kind == "saturation"
+    sup = _sup()
+    sup.commanded(10.0, (1600,) * 8)
+    for k in range(3):
+        sup.servo_report(10.1 + k * 0.1, (0,) * 16, list(range(8)))
+    fs = sup.check(10.1, _est(*GOOD), 0.1, False, 0.5)
+    assert fs is not None and fs.kind == "outputs" and "[0, 0" in fs.detail
+
+
+# --- settings ----------------------------------------------------------------------------
+
+def test_settings_file_errors_name_the_field(tmp_path) -> None:
+    good = tmp_path / "good.toml"
+    good.write_text("[daemon]\nrate_hz = 25.0\nconfigure = true\n")
+    s = load_settings(good)
+    assert s.rate_hz == 25.0 and s.configure and s.period == 0.04
+    for text, field in (("[daemon]\nrate = 3\n", "daemon.rate"),
+                        ("[daemon]\nconfigure = 1\n", "daemon.configure"),
+                        ("[daemon]\nrate_hz = 0.0\n", "rate_hz"),
+                        ("[daemons]\n", "daemons")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        with pytest.raises(ConfigError) as err:
+            load_settings(bad)
+        assert str(bad) in str(err.value) and field in str(err.value)
+
+
+# --- the link against a peer that sends garbage -----------------------------------------------
+
+def test_link_drops_and_counts_malformed_frames_and_finds_the_heartbeat() -> None:
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    port = srv.getsockname()[1]
+    ap = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    hb = encode_frame(mavlink.MAVLink_heartbeat_message(12, 3, 81, 19, 3, 3), ap)
+    bad_crc = bytearray(hb)
+    bad_crc[-1] ^= 0xFF
+
+    def peer() -> None:
+        conn, _ = srv.accept()
+        conn.sendall(b"\xfd\x09garbage" + bytes(range(256)) + bytes(bad_crc))
+        for _ in range(30):  # an autopilot repeats its heartbeat (a bad length byte can hide
+            # up to 280 bytes that follow it: the parser resynchronises after them)
+            try:
+                conn.sendall(hb)
+            except OSError:  # the link found its heartbeat and hung up
+                break
+            time.sleep(0.05)
+        conn.close()
+
+    thread = threading.Thread(target=peer)
+    thread.start()
+    try:
+        link = VehicleLink(f"tcp:127.0.0.1:{port}", time.monotonic)
+        msg = link.wait_heartbeat(5.0)
+        assert msg.type == 12 and (link.target_system, link.target_component) == (1, 1)
+        assert link.stats.bad_frames >= 1
+        link.close()
+    finally:
+        thread.join()
+        srv.close()
+
+
+def test_link_without_an_autopilot_names_the_connection() -> None:
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    try:
+        link = VehicleLink(f"tcp:127.0.0.1:{srv.getsockname()[1]}", time.monotonic)
+        with pytest.raises(StartupError, match=r"no HEARTBEAT from an autopilot within 0\.3 s"):
+            link.wait_heartbeat(0.3)
+        link.close()
+    finally:
+        srv.close()
+
+
+def test_link_to_nothing_fails_clearly() -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # closed again: nobody listens there
+    with pytest.raises(ConnectionError, match=f"tcp:127\\.0\\.0\\.1:{port}: cannot connect"):
+        VehicleLink(f"tcp:127.0.0.1:{port}", time.monotonic)
+    with pytest.raises(ValueError, match="expected tcp:HOST:PORT"):
+        VehicleLink("http://x", time.monotonic)

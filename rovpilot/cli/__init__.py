@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "tune",
     "sitl",
     "analyze",
+    "replay",
     "log",
     "bench",
 )

@@ -12,6 +12,7 @@ real clock and recorded on /timing.
 from __future__ import annotations
 
 import gc
+import json
 import math
 import time
 from collections.abc import Callable
@@ -165,6 +166,7 @@ class Daemon:
         self._servo_after: float | None = None
         self._neutral_seen = False
         self.measured_rates: dict[str, float] = {}
+        self._pending: list[Sample] = []
         self._next_hb_t = -math.inf
 
     # --- messages ------------------------------------------------------------------------
@@ -228,10 +230,13 @@ class Daemon:
                     s.t, esc.thrust_from_pulses(pwm, self.step.voltage), pwm))
                 if self._servo_after is not None and s.t >= self._servo_after:
                     self._neutral_seen = all(p == esc.NEUTRAL_US for p in pwm)
-        elif isinstance(s, PowerSample) and 10.0 <= s.voltage <= 20.0:
-            self.step.voltage = s.voltage  # the T200 curves are fitted over 10-20 V
+        elif isinstance(s, PowerSample):
+            self._write(tp.TELEMETRY_POWER, s.t, msg.Power(
+                s.t, s.voltage, s.current if math.isfinite(s.current) else -1.0))
+            if 10.0 <= s.voltage <= 20.0:
+                self.step.voltage = s.voltage  # the T200 curves are fitted over 10-20 V
         if self.feed is not None:
-            self.feed.apply(s)
+            self._pending.append(s)  # fed at the next period, in canonical order
 
     def _command(self, m: Any, now: float) -> None:
         """COMMAND_LONG/INT addressed to this component: pause, resume, abort."""
@@ -436,6 +441,10 @@ class Daemon:
             x, y = frame.xy(pos.position[0], pos.position[1])
         pose = np.array([x, y, depth.depth, att.roll, att.pitch, ssa(att.yaw + frame.yaw)])
         self.navigator.reset(t, pose)
+        # machine-readable, for `rovpilot replay`: the frame and the navigator's start
+        self.event(t, "frame", json.dumps({"origin": list(frame.origin), "yaw": frame.yaw,
+                                           "how": frame.how, "t": t, "pose": pose.tolist(),
+                                           "use_position": self.s.use_position}))
         self.feed = NavigatorFeed(self.navigator, frame, use_position=self.s.use_position)
         self.check(f"frame: {frame.how}: tank = Rz({math.degrees(frame.yaw):.1f} deg) local + "
                    f"({frame.origin[0]:.2f}, {frame.origin[1]:.2f}) m; vehicle at x "
@@ -479,6 +488,10 @@ class Daemon:
                 self.pending_pause = None
             if plan.done(t):
                 return
+            if self._pending:
+                assert self.feed is not None
+                self.feed.apply_all(self._pending)
+                self._pending.clear()
             est = self.navigator.estimate(t)
             sigma = float(self.navigator.position_sigma().max())
             fs = self.supervisor.check(t, est, sigma, self._saturated, t - self._hb_t)

@@ -56,6 +56,16 @@ class TankFrame:
         return c * vx - s * vy, s * vx + c * vy
 
 
+#: Order of same-time samples: attitude first (the IMU's rotation to NED uses it).
+_RANK = {AttitudeSample: 0, ImuSample: 1, DepthSample: 2, PositionSample: 3, RangeSample: 4}
+
+
+def canonical_order(samples: list[Sample]) -> list[Sample]:
+    """``samples`` by time, same-time samples attitude, IMU, depth, position, range: the
+    order every path (daemon, replay, in-process) feeds them in, whatever the link's."""
+    return sorted(samples, key=lambda s: (s.t, _RANK.get(type(s), 9)))
+
+
 class NavigatorFeed:
     """Routes samples into a ``Navigator`` (see the module docstring).
 
@@ -70,6 +80,10 @@ class NavigatorFeed:
         self.use_position = use_position
         self.use_velocity = use_velocity
         self.applied = 0
+
+    def apply_all(self, samples: list[Sample]) -> int:
+        """Feed a period's samples in ``canonical_order``; how many were used."""
+        return sum(self.apply(s) for s in canonical_order(samples))
 
     def apply(self, sample: Sample) -> bool:
         """Feed one sample; True when the navigator used it."""

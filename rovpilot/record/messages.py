@@ -250,6 +250,15 @@ class Position(Message):
     vz: float = 0.0
 
 
+class Power(Message):
+    """Supply voltage (V) and current (A; -1 when the autopilot does not measure it)."""
+
+    schema_name: ClassVar[str] = "rovpilot.Power"
+    t: float
+    voltage: float
+    current: float = -1.0
+
+
 class Range(Message):
     """Rangefinder distance (m) along ``direction`` (e.g. "starboard", "down")."""
 

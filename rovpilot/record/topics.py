@@ -9,6 +9,7 @@ TELEMETRY_IMU = "/telemetry/imu"
 TELEMETRY_DEPTH = "/telemetry/depth"
 TELEMETRY_POSITION = "/telemetry/position"
 TELEMETRY_RANGE = "/telemetry/range"
+TELEMETRY_POWER = "/telemetry/power"
 ESTIMATE = "/estimate/state"
 REFERENCE = "/reference/state"
 ERROR = "/control/error"
@@ -33,6 +34,7 @@ TOPIC_TYPES: tuple[tuple[str, type[m.Message]], ...] = (
     (TELEMETRY_DEPTH, m.Depth),
     (TELEMETRY_POSITION, m.Position),
     (TELEMETRY_RANGE, m.Range),
+    (TELEMETRY_POWER, m.Power),
     (ESTIMATE, m.State),
     (REFERENCE, m.Reference),
     (ERROR, m.Error),

@@ -146,6 +146,12 @@ def test_mission_flown_over_mavlink_in_lockstep(mission: str, tmp_path: Path) ->
         assert a["cross_track"]["rms"] <= 0.05, a["cross_track"]  # S3 at 0.15 m/s
         assert math.sqrt(a["mse"][2]) <= 0.05, a["mse"]
     assert result["telemetry"]["link"]["bad_frames"] == 0
+    if mission == "speed_z_0.15":  # the log replays to the same commands, bit for bit
+        rep = subprocess.run([sys.executable, "-m", "rovpilot", "replay", str(tmp_path),
+                              "--json"], capture_output=True, text=True, timeout=120)
+        assert rep.returncode == 0, rep.stdout + rep.stderr
+        out = json.loads(rep.stdout)
+        assert out["steps"] > 500 and out["identical_steps"] == out["steps"]
 
 
 def test_sim_and_run_agree_on_the_same_mission(tmp_path: Path) -> None:

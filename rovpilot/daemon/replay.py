@@ -4,10 +4,11 @@ the commands differ from those the vehicle got.
 
 The log supplies everything the loop saw: the telemetry samples (/telemetry/*, applied in
 time order, each before the first step at or after its time), the supply voltage
-(/telemetry/power, stamped on arrival: used from the first step after it), the tank frame and the navigator's start (the ``frame`` event: samples
-up to that instant went into the start pose, not through the feed), the
-reference of every step (/reference/state) and the commands sent (/thrusters/command at
-the step times of /control/wrench). Identical code and a lockstep log give identical PWM.
+(/telemetry/power, stamped on arrival: used from the first step after it), the tank frame
+and the navigator's start (the ``frame`` event: samples up to that instant went into the
+start pose, not through the feed), the reference of every step (/reference/state) and the
+commands sent (/thrusters/command at the step times of /control/wrench). Identical code
+and a lockstep log give identical PWM.
 """
 
 from __future__ import annotations

@@ -80,12 +80,18 @@ class LoopStats:
     age: list[float] = field(default_factory=list)
     period: list[float] = field(default_factory=list)
     record: list[float] = field(default_factory=list)
+    total: list[float] = field(default_factory=list)
     latency: list[float] = field(default_factory=list)
+    flight_wall: float = 0.0
 
     def summary(self) -> dict[str, Any]:
-        """p50 / p99 / max per quantity (ms) and the count of periods."""
-        out: dict[str, Any] = {"periods": len(self.compute)}
-        for name in ("compute", "jitter", "age", "period", "record", "latency"):
+        """p50 / p99 / max per quantity (ms), the count of periods and the wall time (s)
+        the flight took. ``compute``: pending telemetry read and decoded -> override sent;
+        ``record``: the recorder's share; ``total``: the two, the whole period's work;
+        ``latency``: newest ATTITUDE received -> override sent."""
+        out: dict[str, Any] = {"periods": len(self.compute),
+                               "flight_wall_s": self.flight_wall}
+        for name in ("compute", "jitter", "age", "period", "record", "total", "latency"):
             values = np.abs(np.asarray(getattr(self, name), dtype=float))
             if values.size:
                 out[name + "_ms"] = {"p50": float(np.percentile(values, 50) * 1e3),
@@ -313,7 +319,11 @@ class Daemon:
             gc.collect()
             gc.freeze()  # the set-up objects need no more scanning: shorter GC pauses
             self.link.state = MAV_STATE_ACTIVE
-            self._fly()
+            flight_start = time.monotonic()
+            try:
+                self._fly()
+            finally:
+                self.stats.flight_wall = time.monotonic() - flight_start
             result.kind = "completed"
             result.detail = f"{self.mission.name} flown to its end"
         except StopFlyingError as exc:
@@ -532,13 +542,16 @@ class Daemon:
             st.latency.append(sent_wall - self._attitude_wall)
             self._attitude_wall = math.nan
         if self.rec is None:
+            st.total.append(compute)
             return
         r0 = time.perf_counter()
         self.rec.step(round(t * 1e9), reference=out.reference, estimate=est, tau=out.tau,
                       thrust=out.thrust, pwm=out.pwm, saturated=out.flags,
                       internal=self.controller.internal_state(),
                       timing=(period, jitter, age, compute))
-        st.record.append(time.perf_counter() - r0)
+        spent = time.perf_counter() - r0
+        st.record.append(spent)
+        st.total.append(compute + spent)
 
 
 def failsafe_code(fs: Failsafe) -> ExitCode:

@@ -26,6 +26,7 @@ from rovpilot.record.reader import LogReader
 pytestmark = pytest.mark.sitl
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "sitl"
+MISSIONS = Path(__file__).resolve().parents[2] / "mission_files"
 RUN = [sys.executable, "-m", "rovpilot", "run"]
 
 
@@ -123,7 +124,8 @@ def _pid_gone(pid: int, timeout: float = 10.0) -> bool:
 @pytest.mark.parametrize("mission", ["speed_z_0.15", "speed_x_0.50", "speed_y_0.50",
                                      "line_arc_turn"])
 def test_mission_flown_over_mavlink_in_lockstep(mission: str, tmp_path: Path) -> None:
-    code, result, err = run_daemon(str(DATA / f"{mission}.toml"), "--log", str(tmp_path))
+    folder = MISSIONS if mission == "line_arc_turn" else DATA
+    code, result, err = run_daemon(str(folder / f"{mission}.toml"), "--log", str(tmp_path))
     assert code == 0, err
     assert result["result"] == "completed" and result["neutral_confirmed"], result
     assert any("outputs follow the overrides" in c for c in result["startup"])
@@ -160,7 +162,7 @@ def test_sim_and_run_agree_on_the_same_mission(tmp_path: Path) -> None:
     navigator feed, PWM) is shared, but the sensors are not the same realisation (firmware_sim
     draws its own noise; it has one sonar where the in-process suite has three) and the
     vehicle drifts for ~2 s during the daemon's start-up checks."""
-    mission = str(DATA / "line_arc_turn.toml")
+    mission = str(MISSIONS / "line_arc_turn.toml")
     code, run, err = run_daemon(mission, "--log", str(tmp_path / "run"), "--seed", "3")
     assert code == 0, err
     sim = subprocess.run([sys.executable, "-m", "rovpilot", "sim", mission, "--seed", "3",

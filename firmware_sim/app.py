@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 from types import FrameType
 
 from firmware_sim import streams
-from firmware_sim.autopilot import MAV_SEVERITY_CRITICAL, Autopilot, Send
+from firmware_sim.autopilot import MAV_SEVERITY_CRITICAL, Autopilot, Send, log_stderr
 from firmware_sim.lockstep import LockstepGate
 from firmware_sim.options import SimOptions
 from firmware_sim.params import ParameterStore, default_specs
@@ -43,6 +43,8 @@ class RunStats:
     overrides_accepted: int = 0
     overrides_ignored: int = 0
     unhandled_messages: int = 0
+    rejected_messages: int = 0  # handler failed: dropped and logged
+    links_refused: int = 0  # over --max-links
     lockstep_timeouts: int = 0
     realtime_rebases: int = 0
     collisions: int = 0
@@ -65,7 +67,8 @@ class FirmwareSim:
         self.params.set("SYSID_THISMAV", options.sysid)
         if world.rangefinder is not None:
             self.params.set("RNGFND1_TYPE", 10)  # MAVLink-type rangefinder (sonar)
-        self.hub = Hub(MavFactory(options.sysid, 1, options.signing_key), self._on_new_link)
+        factory = MavFactory(options.sysid, 1, options.signing_key, options.signing_state)
+        self.hub = Hub(factory, self._on_new_link, max_links=options.max_links, log=log_stderr)
         self.autopilot = Autopilot(self.params, self.hub.broadcast, self._request_message,
                                    has_position=world.dvl is not None)
         self.telemetry = Telemetry(self.sim, self.autopilot, self._link_counters,
@@ -146,7 +149,8 @@ class FirmwareSim:
         s.bad_frames, s.signing_rejects, s.unknown_messages = self._link_counters()
         c = self.autopilot.counters
         s.overrides_accepted, s.overrides_ignored = c.overrides_accepted, c.overrides_ignored
-        s.unhandled_messages = c.unhandled
+        s.unhandled_messages, s.rejected_messages = c.unhandled, c.rejected
+        s.links_refused = self.hub.refused
         s.lockstep_timeouts = self.gate.timeouts
         return s
 

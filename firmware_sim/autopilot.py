@@ -6,6 +6,8 @@ GCS failsafe and the per-link stream requests. Transport-free: replies go throug
 
 from __future__ import annotations
 
+import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -33,6 +35,22 @@ MAV_SEVERITY_WARNING = 4
 MAV_SEVERITY_INFO = 6
 FS_GCS_DISABLED, FS_GCS_WARN, FS_GCS_DISARM, FS_GCS_HOLD, FS_GCS_SURFACE = range(5)
 AUTOPILOT_COMPONENT = 1
+INT32_MAX = 2**31 - 1
+MSG_ID_MAX = 2**24 - 1  # MAVLink 2 message ids are 24 bits
+LOGGED_REJECTS = 10  # the first rejected messages are logged one by one, then every 1000th
+
+
+def log_stderr(text: str) -> None:
+    print(f"firmware_sim: {text}", file=sys.stderr, flush=True)
+
+
+def as_int(value: float, low: int, high: int) -> int | None:
+    """``value`` rounded to an int within ``low..high``, or None when it is not finite or
+    out of range (a command parameter the autopilot refuses)."""
+    if not math.isfinite(value):
+        return None
+    number = round(value)
+    return number if low <= number <= high else None
 
 
 @dataclass
@@ -44,6 +62,7 @@ class AutopilotCounters:
     commands: int = 0
     unhandled: int = 0
     gcs_failsafes: int = 0
+    rejected: int = 0  # messages whose handler failed: dropped, counted and logged
 
 
 class Autopilot:
@@ -55,8 +74,10 @@ class Autopilot:
         broadcast: Send,
         request_message: Callable[[int, Send], bool],
         has_position: bool,
+        log: Callable[[str], None] = log_stderr,
     ) -> None:
         self.params = params
+        self.log = log
         self.broadcast = broadcast
         self.request_message = request_message
         self.has_position = has_position
@@ -94,7 +115,15 @@ class Autopilot:
         if handler is None:
             self.counters.unhandled += 1
             return
-        handler(msg, now, reply, schedule)
+        try:
+            handler(msg, now, reply, schedule)
+        except Exception as exc:  # a bad message never stops the autopilot
+            self.counters.rejected += 1
+            n = self.counters.rejected
+            if n <= LOGGED_REJECTS or n % 1000 == 0:
+                self.log(f"dropped {msg.get_type()} from {msg.get_srcSystem()}/"
+                         f"{msg.get_srcComponent()}: {type(exc).__name__}: {exc} "
+                         f"({n} dropped so far)")
 
     def _for_me(self, msg: mavlink.MAVLink_message) -> bool:
         target = getattr(msg, "target_system", 0)
@@ -245,18 +274,28 @@ class Autopilot:
             else:
                 result = MAV_RESULT_FAILED
         elif cmd == MAV_CMD_DO_SET_MODE:
-            result = self.set_mode(round(p2))
+            mode = as_int(p2, 0, 2**32 - 1)
+            result = MAV_RESULT_DENIED if mode is None else self.set_mode(mode)
         elif cmd == MAV_CMD_SET_MESSAGE_INTERVAL:
-            result = self._set_interval(schedule, round(p1), p2, now)
+            msg_id = as_int(p1, 0, MSG_ID_MAX)
+            result = (MAV_RESULT_DENIED if msg_id is None or math.isnan(p2)
+                      else self._set_interval(schedule, msg_id, p2, now))
         elif cmd == MAV_CMD_GET_MESSAGE_INTERVAL:
-            msg_id = round(p1)
-            interval = schedule.interval(msg_id) if schedule else None
-            known = schedule is not None and msg_id in schedule.available
-            us = round(interval * 1e6) if interval else (-1 if known else 0)
-            followup = mavlink.MAVLink_message_interval_message(msg_id, us)
-            result = MAV_RESULT_ACCEPTED
-        elif cmd in (MAV_CMD_REQUEST_MESSAGE, MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
-            requested = round(p1) if cmd == MAV_CMD_REQUEST_MESSAGE else AUTOPILOT_VERSION
+            msg_id = as_int(p1, 0, 0xFFFF)  # MESSAGE_INTERVAL.message_id is 16 bits
+            if msg_id is None:
+                result = MAV_RESULT_DENIED
+            else:
+                interval = schedule.interval(msg_id) if schedule else None
+                known = schedule is not None and msg_id in schedule.available
+                us = min(round(interval * 1e6), INT32_MAX) if interval else (
+                    -1 if known else 0)
+                followup = mavlink.MAVLink_message_interval_message(msg_id, us)
+                result = MAV_RESULT_ACCEPTED
+        elif cmd == MAV_CMD_REQUEST_MESSAGE:
+            requested = as_int(p1, 0, MSG_ID_MAX)
+            result = MAV_RESULT_DENIED if requested is None else MAV_RESULT_ACCEPTED
+        elif cmd == MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            requested = AUTOPILOT_VERSION
             result = MAV_RESULT_ACCEPTED
         else:
             result = MAV_RESULT_UNSUPPORTED
@@ -274,6 +313,8 @@ class Autopilot:
                       now: float) -> int:
         if schedule is None or msg_id not in schedule.available:
             return MAV_RESULT_FAILED
+        if interval_us > INT32_MAX:  # MESSAGE_INTERVAL reports it as int32 us
+            return MAV_RESULT_DENIED
         if interval_us == 0.0:
             schedule.reset(msg_id, now)
         elif interval_us < 0.0:
@@ -286,7 +327,7 @@ class Autopilot:
                              schedule: StreamSchedule | None) -> None:
         if schedule is None or not self._for_me(msg):
             return
-        rate = float(msg.req_message_rate)
+        rate = float(msg.req_message_rate)  # uint16 Hz: finite
         for msg_id in group_members(int(msg.req_stream_id)):
             if msg_id in schedule.available:
                 interval = 1.0 / rate if msg.start_stop and rate > 0 else None

@@ -24,6 +24,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="wall seconds to wait for an override in lockstep (default 1)")
     parser.add_argument("--signing-key", metavar="HEX",
                         help="MAVLink 2 signing key, 32 bytes as 64 hex digits")
+    parser.add_argument("--signing-state", metavar="FILE",
+                        help="keep the signing timestamps in FILE across restarts "
+                             "(replay protection; needs --signing-key)")
+    parser.add_argument("--max-links", type=int, default=64, metavar="N",
+                        help="TCP clients served at once; more are refused (default 64)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="stop after this much simulated time")
     parser.add_argument("--sysid", type=int, default=1, help="SYSID_THISMAV (default 1)")
@@ -46,11 +51,16 @@ def options_from_args(args: argparse.Namespace) -> SimOptions:
         raise ValueError("--lockstep-timeout: must be > 0")
     if not 1 <= args.sysid <= 255:
         raise ValueError("--sysid: must be 1 ... 255")
+    if not 1 <= args.max_links <= 100_000:
+        raise ValueError("--max-links: must be 1 ... 100000")
+    if args.signing_state and key is None:
+        raise ValueError("--signing-state: needs --signing-key")
     return SimOptions(
         endpoints=args.endpoint or [DEFAULT_ENDPOINT], vehicle=args.vehicle, seed=args.seed,
         world=args.world, speedup=args.speedup, lockstep=args.lockstep,
         lockstep_timeout=args.lockstep_timeout, signing_key=key, duration=args.duration,
-        sysid=args.sysid, quiet=args.quiet)
+        sysid=args.sysid, quiet=args.quiet, signing_state=args.signing_state,
+        max_links=args.max_links)
 
 
 def run(args: argparse.Namespace) -> int:

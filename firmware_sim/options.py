@@ -19,6 +19,8 @@ class SimOptions:
     lockstep: bool = False
     lockstep_timeout: float = 1.0
     signing_key: bytes | None = None
+    signing_state: str | None = None  # file keeping the signing timestamps across restarts
+    max_links: int = 64  # TCP clients at once
     duration: float | None = None
     sysid: int = 1
     quiet: bool = False

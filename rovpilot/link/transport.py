@@ -26,8 +26,12 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from rovpilot.link.signing import SigningState, signing_mav
+
 MAX_OUT_BUFFER = 1 << 20  # bytes queued per link before frames are dropped
 SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink signing timestamps count 10 us from it
+DEFAULT_MAX_LINKS = 64  # accepted TCP clients at once; more are refused (closed at once)
+ACCEPT_PAUSE_S = 1.0  # wall s the listeners rest after accept() fails (EMFILE, ENOBUFS)
 _V2_HEADER = struct.Struct("<BBBBBBBHB")
 _CRC = struct.Struct("<H")
 
@@ -73,24 +77,30 @@ class LinkStats:
 
 
 class MavFactory:
-    """Makes the per-link ``MAVLink`` objects: system/component id and signing key."""
+    """Makes the per-link ``MAVLink`` objects: system/component id and signing key.
 
-    def __init__(self, system_id: int, component_id: int, signing_key: bytes | None) -> None:
+    With a key, every link checks incoming signatures against one shared ``SigningState``
+    (stream timestamps shared across links, persisted in ``signing_state_file`` if given).
+    """
+
+    def __init__(self, system_id: int, component_id: int, signing_key: bytes | None,
+                 signing_state_file: str | os.PathLike[str] | None = None) -> None:
         self.system_id = system_id
         self.component_id = component_id
         self.signing_key = signing_key
+        self.signing: SigningState | None = None
+        if signing_key is not None:
+            self.signing = SigningState(signing_key, signing_state_file)
         self._links = 0
 
     def make(self) -> mavlink.MAVLink:
         """A fresh MAVLink 2 encoder/decoder."""
-        mav = mavlink.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
+        if self.signing is not None:
+            mav = signing_mav(self.signing, self._links, self.system_id, self.component_id)
+        else:
+            mav = mavlink.MAVLink(None, srcSystem=self.system_id,
+                                  srcComponent=self.component_id)
         mav.robust_parsing = True
-        if self.signing_key is not None:
-            mav.signing.secret_key = self.signing_key
-            mav.signing.sign_outgoing = True
-            mav.signing.link_id = self._links % 256
-            mav.signing.timestamp = int((time.time() - SIGNING_EPOCH) * 100_000)
-            mav.signing.allow_unsigned_callback = None
         self._links += 1
         return mav
 
@@ -288,9 +298,16 @@ class FdLink(Link):
 class Hub:
     """All links on one selector. ``poll`` returns (link, message) pairs."""
 
-    def __init__(self, factory: MavFactory, on_new_link: Callable[[Link], None]) -> None:
+    def __init__(self, factory: MavFactory, on_new_link: Callable[[Link], None],
+                 max_links: int = DEFAULT_MAX_LINKS,
+                 log: Callable[[str], None] | None = None) -> None:
         self.factory = factory
         self.on_new_link = on_new_link
+        self.max_links = max_links
+        self.log = log or (lambda text: None)
+        self.refused = 0  # TCP clients closed at once because max_links were open
+        self.accept_errors = 0
+        self._accept_paused_until: float | None = None
         self.selector = selectors.DefaultSelector()
         self.links: list[Link] = []
         self.listeners: list[socket.socket] = []
@@ -381,6 +398,11 @@ class Hub:
                 out.extend((link, msg) for msg in link.read_ready())
         if self._dirty:
             self._update_interest()
+        if self._accept_paused_until is not None \
+                and time.monotonic() >= self._accept_paused_until:
+            self._resume_accept()
+        if self.factory.signing is not None:
+            self._note_signing()
         return out
 
     def _accept(self, listener: socket.socket) -> None:
@@ -388,8 +410,43 @@ class Hub:
             sock, addr = listener.accept()
         except (BlockingIOError, InterruptedError):
             return
+        except OSError as exc:  # EMFILE, ENFILE, ENOBUFS, ENOMEM: rest, then try again
+            self.accept_errors += 1
+            self.log(f"accept failed: {exc}; not accepting for {ACCEPT_PAUSE_S:g} s")
+            self._pause_accept()
+            return
         name = f"tcp:{addr[0]}:{addr[1]}"
+        clients = sum(isinstance(link, SocketLink) for link in self.links)
+        if clients >= self.max_links:
+            self.refused += 1
+            if self.refused == 1 or self.refused % 100 == 0:
+                self.log(f"connection from {addr[0]}:{addr[1]} refused: {clients} clients "
+                         f"connected, the limit is {self.max_links} (--max-links); "
+                         f"{self.refused} refused so far")
+            with contextlib.suppress(OSError):
+                sock.close()
+            return
         self._add(SocketLink(name, self.factory.make(), sock))
+
+    def _pause_accept(self) -> None:
+        for sock in self.listeners:
+            with contextlib.suppress(KeyError, ValueError):
+                self.selector.unregister(sock)
+        self._accept_paused_until = time.monotonic() + ACCEPT_PAUSE_S
+
+    def _resume_accept(self) -> None:
+        self._accept_paused_until = None
+        for sock in self.listeners:
+            with contextlib.suppress(KeyError, ValueError, OSError):
+                self.selector.register(sock, selectors.EVENT_READ, None)
+
+    def _note_signing(self) -> None:
+        """Track the newest outgoing timestamp and save the signing state now and then."""
+        state = self.factory.signing
+        assert state is not None
+        for link in self.links:
+            state.note(link.mav.signing.timestamp)
+        state.maybe_save()
 
     def _forget(self, link: Link) -> None:
         """Unregister a closing link while its descriptor is still open."""
@@ -422,7 +479,10 @@ class Hub:
             self._update_interest()
 
     def close(self) -> None:
-        """Close every link, listener and descriptor."""
+        """Close every link, listener and descriptor (saving the signing state)."""
+        if self.factory.signing is not None:
+            self._note_signing()
+            self.factory.signing.save()
         for link in list(self.links):
             link.close()
         for sock in self.listeners:

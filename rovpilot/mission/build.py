@@ -11,6 +11,8 @@ import math
 import numpy as np
 
 from rovpilot.mission import model
+from rovpilot.mission.limits import MAX_BUILT_LEAVES, MAX_DURATION_S, MAX_SPANS, MAX_WALL_LEVELS
+from rovpilot.mission.profile import TrapezoidProfile
 from rovpilot.mission.trajectory import (
     ArcMove,
     Hold,
@@ -27,7 +29,17 @@ from rovpilot.typedefs import FloatArray
 from rovpilot.world import Tank
 
 Problem = tuple[str, str]
+ARC_ACCEL_MAX = 2.0  # m/s^2, the largest accel a segment may set
+ARC_YAW_RATE_MAX = 90.0  # deg/s, the largest yaw_rate a segment may set
 _TOL = 1e-6
+
+
+class _TooComplexError(Exception):
+    """Building would construct more than ``MAX_BUILT_LEAVES`` segments."""
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600.0:.4g} h" if math.isfinite(seconds) else "forever"
 
 
 def ssa(angle: float) -> float:
@@ -40,6 +52,7 @@ class _Builder:
         self.tank, self.size = tank, size
         self.problems: list[Problem] = []
         self.quiet = 0  # > 0 while re-compiling a repeat body (problems already reported)
+        self.built = 0  # segments built so far (repeat bodies count each time)
 
     def problem(self, field: str, reason: str) -> None:
         if not self.quiet and (field, reason) not in self.problems:
@@ -67,8 +80,25 @@ class _Builder:
     def segments(self, segments: tuple[model.Segment, ...], pose: Pose) -> list[Node]:
         nodes: list[Node] = []
         for segment in segments:
+            self.built += 1
+            if self.built > MAX_BUILT_LEAVES:
+                raise _TooComplexError(segment.field)
+            first = len(nodes)
             pose = getattr(self, f"_{segment.kind}")(segment, pose, nodes)
+            self.check_size(segment.field, nodes[first:])
         return nodes
+
+    def check_size(self, field: str, nodes: list[Node]) -> None:
+        """A segment must last at most ``MAX_DURATION_S`` and expand to at most
+        ``MAX_SPANS`` primitive motions (computed, never expanded)."""
+        duration = sum(node.duration for node in nodes)
+        spans = sum(node.span_count for node in nodes)
+        if not duration <= MAX_DURATION_S:
+            self.problem(field, f"lasts {_hours(duration)}: longer than the "
+                         f"{_hours(MAX_DURATION_S)} a mission may last")
+        elif spans > MAX_SPANS:
+            self.problem(field, f"expands to {spans:.3g} motions: more than the "
+                         f"{MAX_SPANS:.0e} a mission may have")
 
     def _line(self, seg: model.Line, pose: Pose, nodes: list[Node]) -> Pose:
         if seg.to is not None:
@@ -104,15 +134,44 @@ class _Builder:
                          f"{pose[1]:g}) to its centre ({cx:g}, {cy:g})")
             return pose
         sweep = seg.angle if seg.clockwise else -seg.angle
+        dz = 0.0 if seg.depth is None else seg.depth - pose[2]
+        if math.hypot(radius * seg.angle, dz) < _TOL:
+            self.problem(seg.field, f"zero-length arc: {math.degrees(seg.angle):g} deg at "
+                         f"radius {radius:g} m ends where it starts")
+            return pose
+        if not self.arc_flyable(seg, radius, dz):
+            return pose
         theta0 = math.atan2(pose[1] - cy, pose[0] - cx)
         tangent = theta0 + (0.5 * math.pi if sweep > 0 else -0.5 * math.pi)
         yaw = self.heading_yaw(seg.heading, pose, tangent)
         pose = self.align(nodes, pose, yaw, seg.field, seg.yaw_rate, seg.yaw_accel)
-        dz = 0.0 if seg.depth is None else seg.depth - pose[2]
         arc = ArcMove(seg.field, seg.label, pose, seg.centre, sweep, dz,
                       seg.heading.mode == "path", seg.speed, seg.accel)
         nodes.append(arc)
         return arc.end
+
+    def arc_flyable(self, seg: model.Arc, radius: float, dz: float) -> bool:
+        """At the profile's peak speed, the arc's centripetal acceleration and (when the
+        heading follows the path) its yaw rate within the largest any segment may ask for
+        (ARC_ACCEL_MAX m/s^2, ARC_YAW_RATE_MAX deg/s: the schema's accel and yaw_rate caps)."""
+        length = math.hypot(radius * seg.angle, dz)
+        peak = TrapezoidProfile.plan(length, seg.speed, seg.accel).peak
+        horizontal = peak * radius * seg.angle / length
+        centripetal = horizontal * horizontal / radius
+        yaw_rate = math.degrees(horizontal / radius)
+        if centripetal > ARC_ACCEL_MAX:
+            self.problem(f"{seg.field}.speed", f"an arc of radius {radius:.3g} m at "
+                         f"{horizontal:.3g} m/s needs {centripetal:.3g} m/s^2 towards its "
+                         f"centre, more than {ARC_ACCEL_MAX:g} m/s^2 (slow down to at most "
+                         f"{math.sqrt(ARC_ACCEL_MAX * radius):.3g} m/s or widen the arc)")
+            return False
+        if seg.heading.mode == "path" and yaw_rate > ARC_YAW_RATE_MAX:
+            self.problem(f"{seg.field}.speed", f"an arc of radius {radius:.3g} m at "
+                         f"{horizontal:.3g} m/s turns at {yaw_rate:.4g} deg/s, more than "
+                         f"{ARC_YAW_RATE_MAX:g} deg/s (slow down, widen the arc or fix the "
+                         "heading)")
+            return False
+        return True
 
     def _turn(self, seg: model.Turn, pose: Pose, nodes: list[Node]) -> Pose:
         if seg.by is not None:
@@ -126,6 +185,8 @@ class _Builder:
             else:
                 delta = ssa(seg.heading - pose[3])
         if abs(delta) < 1e-9:
+            self.problem(seg.field, f"zero turn: the yaw is already "
+                         f"{math.degrees(pose[3]) % 360.0:g} deg")
             return pose
         turn = YawTurn(seg.field, "turn", seg.label, pose, delta, seg.yaw_rate, seg.yaw_accel)
         nodes.append(turn)
@@ -138,6 +199,7 @@ class _Builder:
     def _depth(self, seg: model.DepthChange, pose: Pose, nodes: list[Node]) -> Pose:
         z = seg.depth if seg.depth is not None else pose[2] + float(seg.by or 0.0)
         if abs(z - pose[2]) < _TOL:
+            self.problem(seg.field, f"zero-length depth change: the depth is already {z:g} m")
             return pose
         move = Move(seg.field, "depth", seg.label, pose, (pose[0], pose[1], z, pose[3]),
                     seg.speed, seg.accel)
@@ -237,6 +299,11 @@ class _Builder:
             return [seg.depth_start]
         bound = high if step > 0 else low
         count = math.floor((bound - seg.depth_start) / step + 1e-9) + 1
+        if count > MAX_WALL_LEVELS:
+            self.problem(f"{seg.field}.depth_step", f"a depth step of {step:g} m gives "
+                         f"{count} depth levels within {low:g}..{high:g} m; at most "
+                         f"{MAX_WALL_LEVELS} (use a larger step)")
+            return None
         if count < 2:
             self.problem(f"{seg.field}.depth_step", f"no room for a depth step of {step:g} m "
                          f"from {seg.depth_start:g} m within {low:g}..{high:g} m")
@@ -285,5 +352,14 @@ def build_trajectory(start: FloatArray, segments: tuple[model.Segment, ...], tan
     builder = _Builder(tank, size)
     eta = np.asarray(start, dtype=float)
     pose: Pose = (float(eta[0]), float(eta[1]), float(eta[2]), float(eta[5]))
-    root = Sequence(builder.segments(segments, pose), pose)
+    try:
+        root = Sequence(builder.segments(segments, pose), pose)
+    except _TooComplexError as exc:
+        builder.quiet = 0
+        builder.problem(str(exc), f"too complex to check: building the mission takes more "
+                        f"than {MAX_BUILT_LEAVES} segments (nested repeats build their body "
+                        "up to three times per level); flatten the nesting")
+        return Trajectory(Sequence([], pose)), builder.problems
+    if not builder.problems:  # each segment within bounds: the sum may still not be
+        builder.check_size("segment", [root])
     return Trajectory(root), builder.problems

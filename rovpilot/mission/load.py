@@ -15,8 +15,9 @@ from rovpilot.mission import model
 from rovpilot.mission.build import build_trajectory
 from rovpilot.mission.errors import MissionError, MissionIssue
 from rovpilot.mission.feasibility import check_feasibility, performance_module
+from rovpilot.mission.limits import MAX_FILE_BYTES
 from rovpilot.mission.locate import LineLocator
-from rovpilot.mission.parse import DocumentChecker, build_segments, resolve_defaults
+from rovpilot.mission.parse import DocumentChecker, _shown, build_segments, resolve_defaults
 from rovpilot.mission.schema import FORMAT_VERSION, TABLES
 from rovpilot.mission.validate import check_geometry
 from rovpilot.world import Tank, named_tank
@@ -27,9 +28,17 @@ def load_mission(path: str | Path, *, strict: bool = False) -> model.Mission:
     warnings (speeds the vehicle cannot hold) are errors. Raises ``MissionError``."""
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as stream:
+            data = stream.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
-        raise MissionError([MissionIssue(source, "file", None, f"cannot read: {exc}")]) from exc
+        reason = exc.strerror or str(exc)
+        raise MissionError([MissionIssue(source, "file", None, f"cannot read: {reason}")]
+                           ) from exc
+    if len(data) > MAX_FILE_BYTES:
+        raise MissionError([MissionIssue(source, "file", None, f"larger than "
+                                         f"{MAX_FILE_BYTES} bytes: not a mission file")])
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise MissionError([MissionIssue(source, "file", None, f"not UTF-8 text: {exc}")]
                            ) from exc
@@ -39,8 +48,15 @@ def load_mission(path: str | Path, *, strict: bool = False) -> model.Mission:
 def loads_mission(text: str, source: str = "<string>", *, strict: bool = False
                   ) -> model.Mission:
     """Load and validate a mission given as TOML text (``source`` names it in errors)."""
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark is not TOML
+    if len(text) > MAX_FILE_BYTES:
+        raise MissionError([MissionIssue(source, "file", None, f"longer than "
+                                         f"{MAX_FILE_BYTES} characters: not a mission file")])
     try:
         doc = tomllib.loads(text)
+    except RecursionError as exc:
+        raise MissionError([MissionIssue(source, "toml", None, "nested too deeply to read "
+                                         "(arrays or tables inside each other)")]) from exc
     except tomllib.TOMLDecodeError as exc:
         line = getattr(exc, "lineno", None)  # Python >= 3.14; older: only in the message
         found = re.search(r"\(at line (\d+), column \d+\)", str(exc))
@@ -49,6 +65,9 @@ def loads_mission(text: str, source: str = "<string>", *, strict: bool = False
         reason = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)", "", str(exc))
         raise MissionError([MissionIssue(source, "toml", line,
                                          f"TOML syntax error: {reason}")]) from exc
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise MissionError([MissionIssue(source, "toml", None, f"cannot read: {exc}")]
+                           ) from exc
     return _Loader(text, source, strict).load(doc)
 
 
@@ -111,7 +130,8 @@ class _Loader:
         try:
             return load_preset(name)
         except ConfigError as exc:
-            self.issue("vehicle", f"{name!r}: {exc.reason}")
+            self.issue("vehicle", f"{_shown(name)}: {exc.reason} (a mission names a preset; "
+                       "vehicle files are for the command line)")
             raise MissionError(self.issues) from exc
 
     def tank(self, values: dict[str, Any]) -> Tank | None:

@@ -10,6 +10,7 @@ from typing import Any
 
 from rovpilot.mission import model
 from rovpilot.mission.errors import MissionIssue
+from rovpilot.mission.limits import MAX_EXTENT_M, MAX_REPEAT_DEPTH
 from rovpilot.mission.locate import LineLocator
 from rovpilot.mission.schema import (
     QUANTITY_RE,
@@ -36,6 +37,29 @@ def _join(path: str, key: str) -> str:
 
 def _fmt(value: float) -> str:
     return f"{value:g}"
+
+
+def _fmt_beyond(value: float, bound: float) -> str:
+    """``value`` with enough digits to differ from ``bound`` when it does."""
+    for digits in (6, 12, 17):
+        text = f"{value:.{digits}g}"
+        if text != f"{bound:.{digits}g}":
+            return text
+    return repr(value)
+
+
+def _shown(value: object, limit: int = 40) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a huge integer or string stays short)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 100:
+        return f"an integer of {len(str(abs(value)))} digits" if value.bit_length() < 13000 \
+            else "an integer of more than 4000 digits"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+#: Relative slack in range checks: a value that differs from a bound by rounding only
+#: (e.g. "100 cm/s" as 1.0000000000000002 m/s) counts as the bound.
+_RANGE_SLACK = 1e-9
 
 
 class DocumentChecker:
@@ -120,11 +144,19 @@ class DocumentChecker:
                 self.issue(_join(where, "type"), "missing required key 'type' (one of "
                            + ", ".join(SEGMENT_TABLES) + ")")
                 continue
+            if not isinstance(kind, str):
+                self.issue(_join(where, "type"), f"must be a string (one of "
+                           f"{', '.join(SEGMENT_TABLES)}), got {_type_name(kind)}")
+                continue
             if kind not in SEGMENT_TABLES:
                 close = difflib.get_close_matches(str(kind), SEGMENT_TABLES, n=1)
                 hint = f" (did you mean '{close[0]}'?)" if close else ""
-                self.issue(_join(where, "type"), f"unknown segment type {kind!r}{hint}; "
-                           "known: " + ", ".join(SEGMENT_TABLES))
+                self.issue(_join(where, "type"), f"unknown segment type {_shown(kind)}"
+                           f"{hint}; known: " + ", ".join(SEGMENT_TABLES))
+                continue
+            if kind == "repeat" and where.count("segment[") > MAX_REPEAT_DEPTH:
+                self.issue(where, f"repeats nested more than {MAX_REPEAT_DEPTH} deep; "
+                           "flatten the nesting")
                 continue
             checked = self.table(item, SEGMENT_TABLES[kind], where)
             if checked is not None:
@@ -146,7 +178,7 @@ class DocumentChecker:
             return value
         if kind == "enum":
             if not isinstance(value, str) or value not in spec.choices:
-                shown = repr(value) if isinstance(value, str) else _type_name(value)
+                shown = _shown(value) if isinstance(value, str) else _type_name(value)
                 self.issue(path, f"must be one of {', '.join(spec.choices)}; got {shown}")
                 return _BAD
             return value
@@ -154,7 +186,7 @@ class DocumentChecker:
             if isinstance(value, bool) or not isinstance(value, int):
                 self.issue(path, f"must be an integer, got {_type_name(value)}")
                 return _BAD
-            return value if self._in_range(float(value), spec, path, "") else _BAD
+            return value if self._int_in_range(value, spec, path) else _BAD
         if kind == "heading":
             if isinstance(value, str) and value.strip() in ("path", "keep"):
                 return value.strip()
@@ -191,7 +223,7 @@ class DocumentChecker:
             if match is None:
                 kind = dimension.replace("_", " ")
                 article = "an" if kind[0] in "aeiou" else "a"
-                self.issue(path, f"cannot read {value!r} as {extra}{article} {kind}"
+                self.issue(path, f"cannot read {_shown(value)} as {extra}{article} {kind}"
                            f" (write a number in {base}, or e.g. '1 {base}')")
                 return _BAD
             unit = match.group("unit")
@@ -200,11 +232,18 @@ class DocumentChecker:
                 return _BAD
             number = float(match.group("value")) * units[unit]
         else:
-            number = float(value)
+            try:
+                number = float(value)
+            except OverflowError:
+                number = math.inf if value > 0 else -math.inf
         if not math.isfinite(number):
-            self.issue(path, f"must be finite, got {value!r}")
+            self.issue(path, f"must be finite, got {_shown(value)}")
             return _BAD
-        return number if self._in_range(number, spec, path, base) else _BAD
+        if dimension == "length" and abs(number) > MAX_EXTENT_M:
+            self.issue(path, f"{_fmt(number)} m is out of range: lengths and coordinates "
+                       f"must be within +-{_fmt(MAX_EXTENT_M)} m")
+            return _BAD
+        return self._in_range(number, spec, path, base)
 
     @staticmethod
     def _unit_problem(unit: str, dimension: str) -> str:
@@ -218,21 +257,38 @@ class DocumentChecker:
                         f" this field is a {dimension.replace('_', ' ')} ({allowed})")
         return f"unknown unit '{unit}' for a {dimension.replace('_', ' ')}; use {allowed}"
 
-    def _in_range(self, number: float, spec: FieldSpec, path: str, unit: str) -> bool:
-        unit = f" {unit}" if unit else ""
+    def _int_in_range(self, value: int, spec: FieldSpec, path: str) -> bool:
+        """Integer bounds compared exactly (no float conversion: any size is fine)."""
         low, high = spec.minimum, spec.maximum
-        if low is not None and (number < low or (spec.exclusive and number <= low)):
-            relation = "above" if spec.exclusive else "at least"
-            self.issue(path, f"{_fmt(number)}{unit} is out of range: must be {relation} "
-                       f"{_fmt(low)}{unit}" + (f" and at most {_fmt(high)}{unit}"
-                                                if high is not None else ""))
-            return False
-        if high is not None and number > high:
-            self.issue(path, f"{_fmt(number)}{unit} is out of range: must be at most "
-                       f"{_fmt(high)}{unit}" + (f" and at least {_fmt(low)}{unit}"
-                                                if low is not None and low > 0 else ""))
+        if (low is not None and value < low) or (high is not None and value > high):
+            bounds = [f"at least {int(low)}" if low is not None else "",
+                      f"at most {int(high)}" if high is not None else ""]
+            self.issue(path, f"{_shown(value)} is out of range: must be "
+                       + " and ".join(b for b in bounds if b))
             return False
         return True
+
+    def _in_range(self, number: float, spec: FieldSpec, path: str, unit: str) -> Any:
+        """``number`` (snapped to a bound it misses by rounding only) or ``_BAD``."""
+        unit = f" {unit}" if unit else ""
+        low, high = spec.minimum, spec.maximum
+        if low is not None and not spec.exclusive and low - _RANGE_SLACK * max(
+                1.0, abs(low)) <= number < low:
+            number = low
+        if high is not None and high < number <= high + _RANGE_SLACK * max(1.0, abs(high)):
+            number = high
+        if low is not None and (number < low or (spec.exclusive and number <= low)):
+            relation = "above" if spec.exclusive else "at least"
+            self.issue(path, f"{_fmt_beyond(number, low)}{unit} is out of range: must be "
+                       f"{relation} {_fmt(low)}{unit}" + (f" and at most {_fmt(high)}{unit}"
+                                                          if high is not None else ""))
+            return _BAD
+        if high is not None and number > high:
+            self.issue(path, f"{_fmt_beyond(number, high)}{unit} is out of range: must be at "
+                       f"most {_fmt(high)}{unit}" + (f" and at least {_fmt(low)}{unit}"
+                                                     if low is not None and low > 0 else ""))
+            return _BAD
+        return number
 
 
 # -------------------------------------------------------------------- typed segments

@@ -13,6 +13,8 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from rovpilot.mission.limits import MAX_COUNT, MAX_DURATION_S
+
 FORMAT_VERSION = 1
 
 #: Accepted units per kind of quantity: unit -> factor to the file unit (first entry).
@@ -31,6 +33,13 @@ QUANTITY_RE = re.compile(rf"^\s*(?P<value>{_NUMBER})\s*(?P<unit>\S+)\s*$")
 
 SPEED_MIN = 0.1  # m/s, slowest commanded speed of a moving segment
 SPEED_MAX = 1.0  # m/s, fastest
+ACCEL_MIN = 0.001  # m/s^2: slower ramps take hours (and 0 never arrives)
+YAW_RATE_MIN = 0.1  # deg/s
+YAW_ACCEL_MIN = 0.1  # deg/s^2
+ANGLE_MIN = 0.01  # deg, smallest arc
+PASS_LENGTH_MIN = 0.01  # m
+DURATION_MAX = MAX_DURATION_S  # s, a week
+COUNT_MAX = MAX_COUNT  # repeat count, wall-run passes
 
 
 @dataclass(frozen=True)
@@ -88,7 +97,7 @@ def _speed(doc: str = "cruise speed along the path (m/s)", required: bool = True
 
 def _accel() -> FieldSpec:
     return FieldSpec("accel", "quantity", "acceleration limit along the path (m/s^2); "
-                     "default from [defaults]", "accel", 0.0, 2.0, exclusive=True)
+                     "default from [defaults]", "accel", ACCEL_MIN, 2.0)
 
 
 def _heading(doc: str) -> FieldSpec:
@@ -135,8 +144,8 @@ SEGMENT_TABLES: dict[str, TableSpec] = {
          FieldSpec("radius", "quantity", "radius (m); if given it must equal the distance "
                    "from the current position to the centre (a consistency check)", "length",
                    0.0, None, exclusive=True),
-         FieldSpec("angle", "quantity", "swept angle (deg, > 0)", "angle", 0.0, 36000.0,
-                   exclusive=True, required=True),
+         FieldSpec("angle", "quantity", "swept angle (deg, > 0)", "angle", ANGLE_MIN,
+                   36000.0, required=True),
          FieldSpec("direction", "enum", "sense of rotation seen from above: cw (north to "
                    "east) or ccw", choices=("cw", "ccw"), required=True),
          _depth_target("depth at the end of the arc (m): a helix; default: unchanged"),
@@ -151,10 +160,10 @@ SEGMENT_TABLES: dict[str, TableSpec] = {
                    "angle", -3600.0, 3600.0),
          FieldSpec("direction", "enum", "way to turn to `heading`", choices=(
              "shortest", "cw", "ccw")),
-         FieldSpec("yaw_rate", "quantity", "yaw rate limit (deg/s)", "angular_rate", 0.0, 90.0,
-                   exclusive=True),
+         FieldSpec("yaw_rate", "quantity", "yaw rate limit (deg/s)", "angular_rate",
+                   YAW_RATE_MIN, 90.0),
          FieldSpec("yaw_accel", "quantity", "yaw acceleration limit (deg/s^2)",
-                   "angular_accel", 0.0, 180.0, exclusive=True)),
+                   "angular_accel", YAW_ACCEL_MIN, 180.0)),
         one_of=(("heading", "by"),),
         requires=(("direction", ("heading",)),),
     ),
@@ -162,7 +171,7 @@ SEGMENT_TABLES: dict[str, TableSpec] = {
         "hold",
         "station keeping at the current pose",
         (*_common("hold"),
-         FieldSpec("duration", "quantity", "how long (s)", "duration", 0.0, None,
+         FieldSpec("duration", "quantity", "how long (s)", "duration", 0.0, DURATION_MAX,
                    exclusive=True, required=True)),
     ),
     "depth": TableSpec(
@@ -184,8 +193,8 @@ SEGMENT_TABLES: dict[str, TableSpec] = {
                    required=True),
          FieldSpec("standoff", "quantity", "distance from the wall to the vehicle centre (m)",
                    "length", 0.0, None, exclusive=True, required=True),
-         FieldSpec("pass_length", "quantity", "length of one pass (m)", "length", 0.0, None,
-                   exclusive=True, required=True),
+         FieldSpec("pass_length", "quantity", "length of one pass (m)", "length",
+                   PASS_LENGTH_MIN, None, required=True),
          FieldSpec("start", "quantity", "coordinate along the wall where the first pass "
                    "starts (m); default: passes centred on the wall", "length", 0.0, None),
          FieldSpec("depth_start", "quantity", "depth of the first pass (m)", "length", 0.0,
@@ -197,8 +206,8 @@ SEGMENT_TABLES: dict[str, TableSpec] = {
          FieldSpec("depth_max", "quantity", "deepest pass depth (m); default: the deepest "
                    "depth with room for the vehicle", "length", 0.0, None),
          FieldSpec("duration", "quantity", "total duration (s): as many whole passes as fit",
-                   "duration", 0.0, None, exclusive=True),
-         FieldSpec("passes", "integer", "number of passes", minimum=1),
+                   "duration", 0.0, DURATION_MAX, exclusive=True),
+         FieldSpec("passes", "integer", "number of passes", minimum=1, maximum=COUNT_MAX),
          FieldSpec("heading", "quantity", "fixed yaw (deg); default: the direction of the "
                    "first pass", "angle", -360.0, 360.0),
          _speed("speed along the wall (m/s)"), _accel(),
@@ -211,7 +220,7 @@ SEGMENT_TABLES: dict[str, TableSpec] = {
         "repeat the nested [[segment.segment]] tables `count` times; a body that does not "
         "end where it started repeats shifted by its displacement",
         (*_common("repeat"),
-         FieldSpec("count", "integer", "number of repetitions", minimum=1, maximum=10_000_000,
+         FieldSpec("count", "integer", "number of repetitions", minimum=1, maximum=COUNT_MAX,
                    required=True),
          FieldSpec("segment", "segments", "the body", required=True)),
     ),
@@ -252,14 +261,14 @@ TABLES: dict[str, TableSpec] = {
     "defaults": TableSpec(
         "defaults",
         "values used by segments that do not set them",
-        (FieldSpec("accel", "quantity", "acceleration limit (m/s^2)", "accel", 0.0, 2.0,
-                   exclusive=True, default=0.1),
+        (FieldSpec("accel", "quantity", "acceleration limit (m/s^2)", "accel", ACCEL_MIN, 2.0,
+                   default=0.1),
          FieldSpec("heading", "heading", _HEADING_DOC, "angle", -360.0, 360.0,
                    default="path"),
-         FieldSpec("yaw_rate", "quantity", "yaw rate limit (deg/s)", "angular_rate", 0.0,
-                   90.0, exclusive=True, default=15.0),
+         FieldSpec("yaw_rate", "quantity", "yaw rate limit (deg/s)", "angular_rate",
+                   YAW_RATE_MIN, 90.0, default=15.0),
          FieldSpec("yaw_accel", "quantity", "yaw acceleration limit (deg/s^2)",
-                   "angular_accel", 0.0, 180.0, exclusive=True, default=15.0)),
+                   "angular_accel", YAW_ACCEL_MIN, 180.0, default=15.0)),
     ),
     "start": TableSpec(
         "start",

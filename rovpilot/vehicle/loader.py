@@ -42,23 +42,37 @@ def list_presets() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+PRESET_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
+
+
+def is_preset_name(name: str) -> bool:
+    """True when ``name`` names a shipped preset (a bare name: no path, no suffix)."""
+    return bool(PRESET_NAME_RE.fullmatch(name)) and name in list_presets()
+
+
 def load_preset(name: str) -> VehicleParams:
-    """Load a shipped preset by name, e.g. ``paper-rov`` or ``bluerov2-heavy``."""
-    resource = resources.files("rovpilot.vehicle") / "presets" / f"{name}.toml"
-    if not resource.is_file():
+    """Load a shipped preset by name, e.g. ``paper-rov`` or ``bluerov2-heavy``. Only the
+    shipped names are accepted: never a path (missions name presets; files are for the
+    operator's command line, ``load_vehicle``)."""
+    if not isinstance(name, str) or not is_preset_name(name):
+        shown = repr(name) if len(str(name)) <= 40 else repr(str(name)[:40]) + "..."
         raise VehicleConfigError(
-            name, "preset", f"unknown vehicle preset; known: {', '.join(list_presets())}"
+            shown, "preset", f"unknown vehicle preset; known: {', '.join(list_presets())}"
         )
+    resource = resources.files("rovpilot.vehicle") / "presets" / f"{name}.toml"
     return loads_vehicle(resource.read_text(encoding="utf-8"), source=f"preset:{name}")
 
 
 def load_vehicle(path_or_preset: str | Path) -> VehicleParams:
-    """Load a vehicle from a TOML file path, or from a preset name if no such file exists."""
+    """Load a vehicle from a preset name (when it is one) or else a TOML file path: for
+    the operator's command line (``--vehicle``), never for names read from a mission."""
+    if isinstance(path_or_preset, str) and is_preset_name(path_or_preset):
+        return load_preset(path_or_preset)
     path = Path(path_or_preset)
     if path.suffix == ".toml" or path.exists():
         try:
             text = path.read_text(encoding="utf-8")
-        except OSError as exc:
+        except (OSError, UnicodeDecodeError) as exc:
             raise VehicleConfigError(str(path), "file", f"cannot read: {exc}") from exc
         return loads_vehicle(text, source=str(path))
     return load_preset(str(path_or_preset))

@@ -178,13 +178,13 @@ pass_length = 10.0
 depth_start = 2.0
 depth_step = 1.0
 depth_max = 4.0
-passes = 1000000
+passes = 10000
 speed = 0.2
 """
-    m = mission(text, x=18.0, y=6.0)
+    m = mission(text, x=18.0, y=6.0)  # 164 h: within the one-week cap on a mission
     tr = m.trajectory()
     root = tr.root
-    assert len(root.children) == 1 and tr.span_count > 1_000_000
+    assert len(root.children) == 1 and tr.span_count > 10_000
     spans = tr.segment_spans()
     kinds = [next(spans).kind for _ in range(6)]
     assert kinds[:2] == ["align", "transit"] and kinds[2:] == ["pass", "step", "pass", "step"]

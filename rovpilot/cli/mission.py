@@ -44,6 +44,10 @@ def _load(path: str, strict: bool) -> Any:
         for issue in exc.issues:
             print(f"error: {issue}", file=sys.stderr)
         return None
+    except Exception as exc:  # a validator bug: still one line, and the next file runs
+        print(f"error: {path}: internal error while validating ({type(exc).__name__}: "
+              f"{exc}); please report it with the file", file=sys.stderr)
+        return None
 
 
 def run_validate(args: argparse.Namespace) -> int:

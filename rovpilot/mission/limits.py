@@ -4,15 +4,18 @@ Every cap is checked *before* the work it bounds (files are measured before pars
 nesting before recursing, durations and span counts arithmetically before anything is
 expanded), so ``load_mission`` finishes in bounded time and memory for any input: at most
 ``MAX_FILE_BYTES`` of text, ``MAX_REPEAT_DEPTH`` nested repeats, ``MAX_BUILT_LEAVES``
-primitive motions constructed while building (nested repeats build their body up to three
-times per level), ``MAX_WALL_LEVELS`` depth levels per wall run.
+segments built (nested repeats build their body up to three times per level),
+``MAX_CHECKED_POSES`` poses checked against the tank (arcs and turns sample at most one
+revolution), ``MAX_WALL_LEVELS`` depth levels per wall run. On this project's 2-core test
+machine the worst file found takes about 3 s.
 """
 
 from __future__ import annotations
 
 MAX_FILE_BYTES = 1_000_000  # bytes of mission text
 MAX_REPEAT_DEPTH = 8  # repeats nested inside repeats (the top-level repeat is depth 1)
-MAX_BUILT_LEAVES = 200_000  # primitive motions constructed while building a trajectory
+MAX_BUILT_LEAVES = 20_000  # segments built while building a trajectory
+MAX_CHECKED_POSES = 200_000  # poses checked against the tank (arcs and turns sample many)
 MAX_DURATION_S = 7 * 86_400.0  # a mission (and each of its segments) lasts at most a week
 MAX_SPANS = 10_000_000  # primitive motions in the expanded mission
 MAX_WALL_LEVELS = 10_000  # depth levels of one wall run

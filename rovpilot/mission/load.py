@@ -65,9 +65,10 @@ def loads_mission(text: str, source: str = "<string>", *, strict: bool = False
         reason = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)", "", str(exc))
         raise MissionError([MissionIssue(source, "toml", line,
                                          f"TOML syntax error: {reason}")]) from exc
-    except ValueError as exc:  # e.g. an integer of more than 4300 digits
-        raise MissionError([MissionIssue(source, "toml", None, f"cannot read: {exc}")]
-                           ) from exc
+    except ValueError as exc:  # an integer of more than 4300 digits (int's own limit)
+        reason = ("a number has more than 4300 digits" if "digits" in str(exc)
+                  else f"cannot read: {exc}")
+        raise MissionError([MissionIssue(source, "toml", None, reason)]) from exc
     return _Loader(text, source, strict).load(doc)
 
 

@@ -235,7 +235,8 @@ class DocumentChecker:
             try:
                 number = float(value)
             except OverflowError:
-                number = math.inf if value > 0 else -math.inf
+                self.issue(path, f"{_shown(value)} is out of range: too large for a number")
+                return _BAD
         if not math.isfinite(number):
             self.issue(path, f"must be finite, got {_shown(value)}")
             return _BAD

@@ -262,17 +262,26 @@ class ArcMove(PathLeaf):
         return 0
 
     def _angles(self) -> Iterator[float]:
-        steps = max(2, math.ceil(abs(self.sweep) / math.radians(2.0)))
+        """Polar angles every 2 deg over the sweep, or over one revolution when the arc
+        sweeps more (every later turn repeats the first: same points, same yaws mod 360)."""
+        sweep = self.sweep if abs(self.sweep) <= 2.0 * math.pi else math.copysign(
+            2.0 * math.pi, self.sweep)
+        steps = max(2, math.ceil(abs(sweep) / math.radians(2.0)))
         for i in range(steps + 1):
-            yield self.theta0 + self.sweep * i / steps
+            yield self.theta0 + sweep * i / steps
 
     def poses(self, off: Pose) -> Iterator[Pose]:
+        several = abs(self.sweep) > 2.0 * math.pi  # one revolution at each end depth
         for theta in self._angles():
             frac = (theta - self.theta0) / self.sweep
             yaw = self.yaw0 + (theta - self.theta0 if self.follow else 0.0)
-            yield shifted((self.cx + self.radius * math.cos(theta),
-                           self.cy + self.radius * math.sin(theta),
-                           self.z0 + self.dz * frac, yaw), off)
+            x = self.cx + self.radius * math.cos(theta)
+            y = self.cy + self.radius * math.sin(theta)
+            if several:
+                yield shifted((x, y, self.z0, yaw), off)
+                yield shifted((x, y, self.z0 + self.dz, yaw), off)
+            else:
+                yield shifted((x, y, self.z0 + self.dz * frac, yaw), off)
 
     def peak_body_velocity(self, off: Pose) -> BodyPeaks:
         peak = self.profile.peak / self.profile.distance
@@ -310,9 +319,11 @@ class YawTurn(Leaf):
         return 0
 
     def poses(self, off: Pose) -> Iterator[Pose]:
-        steps = max(2, math.ceil(abs(self.delta) / math.radians(5.0)))
+        delta = self.delta if abs(self.delta) <= 2.0 * math.pi else math.copysign(
+            2.0 * math.pi, self.delta)  # more than a full turn covers no new yaw
+        steps = max(2, math.ceil(abs(delta) / math.radians(5.0)))
         for i in range(steps + 1):
-            yield (*shifted(self.start, off)[:3], self.start[3] + off[3] + self.delta * i / steps)
+            yield (*shifted(self.start, off)[:3], self.start[3] + off[3] + delta * i / steps)
 
 
 class Hold(Leaf):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+from rovpilot.mission.limits import MAX_CHECKED_POSES
 from rovpilot.mission.trajectory import Pose, Trajectory
 from rovpilot.world import Tank
 
@@ -54,8 +55,14 @@ def check_geometry(trajectory: Trajectory, tank: Tank, size: tuple[float, float,
     if start is not None:
         return [("start.position", start[1].replace("path leaves", "start is outside")
                  .replace("path comes", "start is"))]
+    checked = 0
     for leaf, off in trajectory.representatives():
         for pose in leaf.poses(off):
+            checked += 1
+            if checked > MAX_CHECKED_POSES:
+                return [(leaf.field, f"too complex to check: more than {MAX_CHECKED_POSES} "
+                         "poses against the tank (nested repeats of arcs and turns); "
+                         "flatten the nesting")]
             found = pose_problem(pose, tank, size, vehicle)
             if found is not None and (leaf.field not in problems
                                       or problems[leaf.field][0] < found[0]):

@@ -47,30 +47,43 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from mcap.reader import make_reader
-
     from rovpilot.record.reader import LogReader, LogReadError
 
     try:
         reader = LogReader(args.paths)
     except LogReadError as exc:
         print(f"rovpilot log info: {exc}", file=sys.stderr)
-        return 2
+        return 1
+    status = 0
     for path in reader.paths:
         summary = reader.summary(path)
         if summary is None or summary.statistics is None:
-            print(f"{path}: no summary (cut short?) - see `rovpilot log check`")
+            print(f"rovpilot log info: {path}: no readable summary (cut short or damaged) - "
+                  "see `rovpilot log check`", file=sys.stderr)
+            status = 1
             continue
-        st = summary.statistics
-        span = (st.message_end_time - st.message_start_time) * 1e-9
-        print(f"{path}: {st.message_count} messages, {span:.3f} s of log time from "
-              f"{st.message_start_time * 1e-9:.3f} s, {st.chunk_count} chunks")
-        for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic):
-            schema = summary.schemas.get(ch.schema_id)
-            n = st.channel_message_counts.get(cid, 0)
-            print(f"  {ch.topic:24s} {schema.name if schema else '-':28s} {n:>10d}")
-        with open(path, "rb") as stream:
-            for meta in make_reader(stream).iter_metadata():
-                items = ", ".join(f"{k}={v}" for k, v in sorted(meta.metadata.items()))
-                print(f"  metadata {meta.name}: {items}")
-    return 0
+        try:
+            _print_info(path, summary)
+        except Exception as exc:  # damage the summary parse let through
+            print(f"rovpilot log info: {path}: damaged ({type(exc).__name__}: "
+                  f"{str(exc)[:200]}) - see `rovpilot log check`", file=sys.stderr)
+            status = 1
+    return status
+
+
+def _print_info(path: object, summary: object) -> None:
+    from mcap.reader import make_reader
+
+    st = summary.statistics  # type: ignore[attr-defined]
+    span = (st.message_end_time - st.message_start_time) * 1e-9
+    print(f"{path}: {st.message_count} messages, {span:.3f} s of log time from "
+          f"{st.message_start_time * 1e-9:.3f} s, {st.chunk_count} chunks")
+    channels = summary.channels  # type: ignore[attr-defined]
+    for cid, ch in sorted(channels.items(), key=lambda kv: kv[1].topic):
+        schema = summary.schemas.get(ch.schema_id)  # type: ignore[attr-defined]
+        n = st.channel_message_counts.get(cid, 0)
+        print(f"  {ch.topic:24s} {schema.name if schema else '-':28s} {n:>10d}")
+    with open(str(path), "rb") as stream:
+        for meta in make_reader(stream).iter_metadata():
+            items = ", ".join(f"{k}={v}" for k, v in sorted(meta.metadata.items()))
+            print(f"  metadata {meta.name}: {items}")

@@ -74,25 +74,35 @@ def check_file(path: str | os.PathLike[str], deep: bool = False) -> CheckReport:
     report = CheckReport(Path(path))
     try:
         with open(path, "rb") as stream:
-            if stream.read(8) != MAGIC:
-                report.add("error", "not an MCAP file (bad magic)")
+            head = stream.read(8)
+            if head != MAGIC:
+                report.add("error", "empty file" if not head else "not an MCAP file (bad magic)")
                 return report
             summary = _summary(Path(path))
             if summary is None:
                 report.add("error", "no summary section: the file was cut short (crash) or "
-                           "not closed")
-                _recover(stream, report)
+                           "not closed, or its footer or summary is damaged")
+                _guarded(report, "recovery scan", _recover, stream, report)
                 return report
             report.has_summary = True
-            _check_summary_crc(stream, report)
-            _check_indexed(stream, summary, report)
-            _check_metadata(path, report)
+            _guarded(report, "summary CRC", _check_summary_crc, stream, report)
+            _guarded(report, "index walk", _check_indexed, stream, summary, report)
+            _guarded(report, "metadata", _check_metadata, path, report)
     except OSError as exc:
-        report.add("error", f"cannot read: {exc}")
+        report.add("error", f"cannot read: {exc.strerror or exc}")
         return report
     if deep:
-        _check_streaming(Path(path), report)
+        _guarded(report, "streaming re-read", _check_streaming, Path(path), report)
     return report
+
+
+def _guarded(report: CheckReport, stage: str, check: Any, *args: Any) -> None:
+    """Run one stage; damage it trips on becomes an error finding, never a traceback."""
+    try:
+        check(*args)
+    except Exception as exc:
+        text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        report.add("error", f"{stage} failed on damaged data: {text[:300]}")
 
 
 def _check_summary_crc(stream: IO[bytes], report: CheckReport) -> None:
@@ -175,6 +185,9 @@ def _check_indexed(stream: IO[bytes], summary: Any, report: CheckReport) -> None
                         report.add("error", f"{topic}: first message is not valid JSON: {exc}")
         except ChunkError as exc:
             report.add("error", str(exc))
+        except Exception as exc:  # damage outside what read_chunk checks
+            report.add("error", f"chunk at byte {ref.offset}: unreadable ({type(exc).__name__}:"
+                       f" {str(exc)[:200]})")
     for cid in sorted(bad_order):
         topic = summary.channels[cid].topic if cid in summary.channels else f"channel {cid}"
         report.add("error", f"{topic}: log time goes backwards")
@@ -211,7 +224,12 @@ def _check_metadata(path: str | os.PathLike[str], report: CheckReport) -> None:
     with open(path, "rb") as stream:
         for meta in make_reader(stream).iter_metadata():
             if meta.name == "rovpilot.recorder":
-                dropped = int(meta.metadata.get("dropped_total", "0") or 0)
+                text = meta.metadata.get("dropped_total", "0") or "0"
+                if not text.isdigit():
+                    report.add("error", f"recorder metadata: dropped_total is {text[:40]!r}, "
+                               "not a count")
+                    continue
+                dropped = int(text)
                 if dropped:
                     report.add("warning", f"the recorder dropped {dropped} samples "
                                "(queue full)")

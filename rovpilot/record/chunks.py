@@ -26,6 +26,7 @@ _RECORD_HEAD = 9  # opcode + u64 length
 _MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel_id, sequence, log_time, publish_time
 _CHUNK_FIXED = struct.Struct("<QQQI")  # start, end, uncompressed size, uncompressed crc
 INDEX_DTYPE = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
+MAX_CHUNK_BYTES = 1 << 30  # a chunk claiming more (compressed or not) is damaged
 
 
 class ChunkError(ValueError):
@@ -58,16 +59,26 @@ class MessageSpans:
 
 def read_chunk(stream: IO[bytes], ref: ChunkRef, validate_crc: bool = False) -> bytes:
     """The decompressed records of chunk ``ref``; raises ChunkError naming the offset."""
+    file_size = stream.seek(0, 2)
+    if not (ref.offset >= 0 and 0 < ref.length <= min(MAX_CHUNK_BYTES, file_size - ref.offset)):
+        raise ChunkError(f"chunk at byte {ref.offset}: {ref.length} bytes long, outside the "
+                         f"{file_size}-byte file (damaged index)")
     stream.seek(ref.offset)
     raw = stream.read(ref.length)
     if len(raw) < ref.length or raw[0] != OP_CHUNK:
         raise ChunkError(f"chunk at byte {ref.offset}: not a complete chunk record")
-    _start, _end, size, crc = _CHUNK_FIXED.unpack_from(raw, _RECORD_HEAD)
-    pos = _RECORD_HEAD + _CHUNK_FIXED.size
-    (name_len,) = struct.unpack_from("<I", raw, pos)
-    compression = raw[pos + 4 : pos + 4 + name_len].decode()
-    pos += 4 + name_len
-    (data_len,) = struct.unpack_from("<Q", raw, pos)
+    try:
+        _start, _end, size, crc = _CHUNK_FIXED.unpack_from(raw, _RECORD_HEAD)
+        pos = _RECORD_HEAD + _CHUNK_FIXED.size
+        (name_len,) = struct.unpack_from("<I", raw, pos)
+        compression = raw[pos + 4 : pos + 4 + name_len].decode()
+        pos += 4 + name_len
+        (data_len,) = struct.unpack_from("<Q", raw, pos)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise ChunkError(f"chunk at byte {ref.offset}: damaged chunk header ({exc})") from exc
+    if size > MAX_CHUNK_BYTES:
+        raise ChunkError(f"chunk at byte {ref.offset}: claims {size} bytes uncompressed "
+                         "(damaged header)")
     data = raw[pos + 8 : pos + 8 + data_len]
     try:
         records = _decompress(compression, data, size)
@@ -100,9 +111,13 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
 
 
 def read_message_indexes(stream: IO[bytes], ref: ChunkRef) -> bytes:
-    """The raw MessageIndex records following chunk ``ref``."""
-    stream.seek(ref.offset + ref.length)
-    return stream.read(ref.message_index_length)
+    """The raw MessageIndex records following chunk ``ref`` (at most to the file's end)."""
+    file_size = stream.seek(0, 2)
+    start = ref.offset + ref.length
+    if not 0 <= start <= file_size:
+        raise ChunkError(f"chunk at byte {ref.offset}: message indexes outside the file")
+    stream.seek(start)
+    return stream.read(max(0, min(ref.message_index_length, file_size - start)))
 
 
 def message_index(indexes: bytes, ref: ChunkRef, channel_id: int) -> NDArray[np.void]:
@@ -129,13 +144,14 @@ def message_spans(records: bytes, index: NDArray[np.void], channel_id: int,
     """Locate the messages listed in ``index`` inside decompressed chunk ``records``."""
     buf = np.frombuffer(records, np.uint8)
     off = index["offset"].astype(np.int64)
-    if off.size and (off.max() + _RECORD_HEAD + _MESSAGE_HEAD > buf.size
+    if off.size and (off.min() < 0 or off.max() + _RECORD_HEAD + _MESSAGE_HEAD > buf.size
                      or np.any(buf[off] != OP_MESSAGE)):
         raise ChunkError(f"chunk at byte {where}: message index points outside messages")
     length = _gather_u64(buf, off + 1)
     body = off + _RECORD_HEAD
     channels = buf[body] | (buf[body + 1].astype(np.uint16) << 8)
-    if np.any(channels != channel_id) or np.any(body + length > buf.size):
+    if np.any(channels != channel_id) or np.any(length < _MESSAGE_HEAD) \
+            or np.any(body + length > buf.size):
         raise ChunkError(f"chunk at byte {where}: message records disagree with the index")
     return MessageSpans(
         log_time=_gather_u64(buf, body + 6),

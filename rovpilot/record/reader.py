@@ -45,8 +45,28 @@ Progress = Callable[[int], None]
 _FALLBACK_BATCH = 4096
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
 class LogReadError(ValueError):
-    """A log cannot be read at all (not MCAP, no such file); names the file."""
+    """A log cannot be read at all (not MCAP, no such file, damaged); names the file."""
+
+
+def check_magic(path: Path) -> None:
+    """Raise ``LogReadError`` unless ``path`` starts with the MCAP magic."""
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(len(MCAP_MAGIC))
+    except OSError as exc:
+        raise LogReadError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    if head != MCAP_MAGIC:
+        what = "empty" if not head else "not an MCAP file (bad magic)"
+        raise LogReadError(f"{path}: {what}")
+
+
+def _damaged(path: Path, exc: BaseException) -> LogReadError:
+    text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    return LogReadError(f"{path}: damaged log ({text[:200]}); see `rovpilot log check`")
 
 
 def expand_run(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
@@ -331,9 +351,12 @@ class LogReader:
                  *, validate_crcs: bool = True) -> None:
         if isinstance(paths, (str, os.PathLike)):
             paths = [paths]
+        paths = list(paths)
         self.validate_crcs = validate_crcs
         self.reports: list[FileReport] = []
         self._summaries: dict[Path, Any] = {}
+        for path in expand_run(paths):
+            check_magic(path)
         # files from parallel producers (daemon, firmware_sim truth) interleave in time, so
         # a one-pass consumer only ever buffers about one file's worth of a topic
         self.paths = sorted(expand_run(paths), key=self._start_time)
@@ -406,6 +429,7 @@ class LogReader:
             summary = self.summary(path)
             report = FileReport(path, has_summary=summary is not None)
             self.reports.append(report)
+            read: dict[str, int] = {}
             with open(path, "rb") as stream:
                 if summary is not None and summary.chunk_indexes:
                     batches = self._indexed(stream, summary, wanted, fields, decoders)
@@ -417,11 +441,18 @@ class LogReader:
                 try:
                     for batch in batches:
                         report.messages += len(batch)
+                        read[batch.topic] = read.get(batch.topic, 0) + len(batch)
                         if progress is not None:
                             progress(len(batch))
                         yield batch
                 except (ChunkError, msgspec.DecodeError) as exc:
                     raise LogReadError(f"{path}: {exc} (see `rovpilot log check`)") from exc
+                except LogReadError:
+                    raise
+                except Exception as exc:  # any other damage the index walk trips on
+                    raise _damaged(path, exc) from exc
+            if summary is not None and summary.chunk_indexes:
+                _check_counts(path, summary, wanted, read)
 
     def read_topics(self, topics: Iterable[str], fields: dict[str, Sequence[str]] | None = None,
                     progress: Progress | None = None) -> dict[str, TopicArrays]:
@@ -454,9 +485,9 @@ class LogReader:
                         obj = (msgspec.json.decode(msg.data, type=cls) if cls
                                else msgspec.json.decode(msg.data))
                         out.append((msg.log_time, obj))
-                except Exception:  # a truncated file: keep what came before the cut
+                except Exception as exc:  # a truncated file: keep what came before the cut
                     if has_summary:
-                        raise
+                        raise _damaged(path, exc) from exc
         return out
 
     # ------------------------------------------------------------------ internals
@@ -480,6 +511,10 @@ class LogReader:
                 if index.size == 0:
                     continue
                 spans = message_spans(records, index, cid, ref.offset)
+                if ch.schema_id and ch.schema_id not in summary.schemas:
+                    raise LogReadError(f"channel {cid} ({ch.topic}) refers to schema "
+                                       f"{ch.schema_id}, which the file does not have "
+                                       "(damaged summary; see `rovpilot log check`)")
                 schema = summary.schemas[ch.schema_id].name if ch.schema_id else ""
                 dec = _decoder_for(decoders, ch.topic, schema, fields)
                 yield TopicArrays(ch.topic, schema, spans.log_time, spans.publish_time,
@@ -518,6 +553,24 @@ class LogReader:
             yield flush(topic)
 
 
+def _check_counts(path: Path, summary: Any, wanted: set[str], read: dict[str, int]) -> None:
+    """The messages read per wanted topic must be what the statistics say: otherwise the
+    chunk index skipped some (a damaged summary) and the run would be silently short."""
+    stats = summary.statistics
+    if stats is None:
+        return
+    expected: dict[str, int] = {}
+    for cid, n in stats.channel_message_counts.items():
+        ch = summary.channels.get(cid)
+        if ch is not None and ch.topic in wanted:
+            expected[ch.topic] = expected.get(ch.topic, 0) + n
+    for topic, n in sorted(expected.items()):
+        if read.get(topic, 0) != n:
+            raise LogReadError(f"{path}: the statistics list {n} messages on {topic} but the "
+                               f"chunk index leads to {read.get(topic, 0)}: damaged summary "
+                               "(see `rovpilot log check`)")
+
+
 def _decoder_for(decoders: dict[str, _TopicDecoder], topic: str, schema: str,
                  fields: dict[str, Sequence[str]] | None) -> _TopicDecoder:
     dec = decoders.get(topic)
@@ -537,8 +590,9 @@ def _summary(path: Path) -> Any:
             return make_reader(stream).get_summary()
     except FileNotFoundError as exc:
         raise LogReadError(f"{path}: no such file") from exc
-    except (McapError, OSError, ValueError, EOFError, KeyError, struct.error):
-        # a cut or damaged footer; a file that is not MCAP at all fails again when read
+    except (McapError, OSError, ValueError, EOFError, KeyError, IndexError, struct.error,
+            OverflowError, MemoryError, AttributeError, TypeError):
+        # a cut or damaged footer/summary; a file that is not MCAP fails again when read
         return None
 
 

@@ -10,6 +10,7 @@ tick and its telemetry after each message) and counts what went wrong.
 from __future__ import annotations
 
 import random
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -89,7 +90,11 @@ class FuzzCounts:
     packed: int = 0
     rejected: int = 0  # handler tracebacks caught by Autopilot.handle's guard
     crashes: int = 0  # exceptions that would have escaped to the loop
+    hangs: int = 0  # frames that took longer than HANG_S to handle
     first_error: str = ""
+
+
+HANG_S = 1.0  # wall seconds one frame (and its tick) may take
 
 
 class Harness:
@@ -118,6 +123,7 @@ class Harness:
         counts = self.counts
         counts.tried += 1
         before = self.app.autopilot.counters.rejected
+        start = time.perf_counter()
         try:
             for msg in self.decoder.parse_buffer(frame) or []:
                 if isinstance(msg, (mavlink.MAVLink_bad_data, mavlink.MAVLink_unknown)):
@@ -130,6 +136,8 @@ class Harness:
         except Exception as exc:
             counts.crashes += 1
             counts.first_error = counts.first_error or f"{type(exc).__name__}: {exc}"
+        if time.perf_counter() - start > HANG_S:
+            counts.hangs += 1
         rejected = self.app.autopilot.counters.rejected - before
         counts.rejected += rejected
         if rejected and not counts.first_error:

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from firmware_sim.world import WorldConfig
+from rovpilot.physics.rotation import down_in_body
 from rovpilot.sensors import (
     AttitudeEstimate,
     AttitudeSensor,
@@ -197,9 +198,8 @@ class VehicleSim:
         if stop:  # walls and floor: the vehicle stops
             nu[:3] = 0.0
         elif contact[4]:  # the surface: it floats there; only the rising part goes
-            phi, theta = eta[3:5].tolist()
-            ct = math.cos(theta)
-            down = (-math.sin(theta), ct * math.sin(phi), ct * math.cos(phi))  # R^T e_z
+            down = np.empty(3)  # the NED down axis in body frame, R^T e_z
+            down_in_body(float(eta[3]), float(eta[4]), down)
             w_ned = down[0] * nu[0] + down[1] * nu[1] + down[2] * nu[2]
             if w_ned < 0.0:
                 for i in range(3):

@@ -1,6 +1,7 @@
 """Streaming metric accumulators (one pass, bounded memory).
 
-Errors are reference - actual per DOF (m, rad; angles wrapped to [-pi, pi)). Each
+Errors are reference - actual per DOF (m, rad; angles wrapped to (-pi, pi], as the
+controllers wrap them). Each
 accumulator takes blocks of aligned samples (``Matched``) or raw topic batches and is
 summarised by ``result()`` into JSON-ready values.
 """
@@ -13,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from rovpilot.physics.rotation import body_to_ned_rows, wrap_angles
 from rovpilot.record.messages import SegmentInfo
 from rovpilot.record.reader import FloatArray, TopicArrays
 
@@ -21,8 +23,8 @@ _EPS_SPEED = 1e-3  # m/s: below this the reference is not moving (no path direct
 
 
 def wrap_angle(a: FloatArray) -> FloatArray:
-    """Smallest signed angle, [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
+    """Smallest signed angle, (-pi, pi] (the controllers' ``physics.rotation.wrap_angle``)."""
+    return wrap_angles(np.ascontiguousarray(a, dtype=np.float64))
 
 
 def pose_error(ref_eta: FloatArray, act_eta: FloatArray) -> FloatArray:
@@ -34,15 +36,8 @@ def pose_error(ref_eta: FloatArray, act_eta: FloatArray) -> FloatArray:
 
 def body_to_ned(eta: FloatArray, v_body: FloatArray) -> FloatArray:
     """Rotate body-frame linear velocities (n, 3) to NED with the ZYX Euler angles of eta."""
-    phi, th, psi = eta[:, 3], eta[:, 4], eta[:, 5]
-    cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(th), np.sin(th), np.cos(psi), \
-        np.sin(psi)
-    u, v, w = v_body[:, 0], v_body[:, 1], v_body[:, 2]
-    return np.column_stack([
-        cp * ct * u + (-sp * cf + cp * st * sf) * v + (sp * sf + cp * cf * st) * w,
-        sp * ct * u + (cp * cf + sf * st * sp) * v + (-cp * sf + st * sp * cf) * w,
-        -st * u + ct * sf * v + ct * cf * w,
-    ])
+    return body_to_ned_rows(np.ascontiguousarray(eta, dtype=np.float64),
+                            np.ascontiguousarray(v_body, dtype=np.float64))
 
 
 @dataclass

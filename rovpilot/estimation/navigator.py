@@ -21,11 +21,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rovpilot.estimation.axis_filter import AxisFilter
+from rovpilot.physics.constants import GRAVITY
 from rovpilot.typedefs import StateEstimate
 from rovpilot.vehicle.gnc import Rzyx, ssa
 from rovpilot.world import Tank
-
-GRAVITY = 9.80665  # m/s^2, what the accelerometer's "1 g" means
 
 
 @dataclass(frozen=True)
@@ -43,6 +42,7 @@ class EstimatorConfig:
     range_angle_margin: float = 0.087  # rad (5 deg): heading error plus half the beam width
     max_position_sigma: float = 50.0  # m, beyond this the estimate is invalid
     stale_after: float = 1.0  # s without attitude makes the estimate invalid
+    gravity: float = GRAVITY  # m/s^2, local gravity (the plant's) added back to f
 
 
 class Navigator:
@@ -97,7 +97,7 @@ class Navigator:
         f = np.asarray(specific_force_body, dtype=float)
         R = Rzyx(*self.attitude)
         self._accel_ned[:] = R @ f
-        self._accel_ned[2] += GRAVITY
+        self._accel_ned[2] += self.config.gravity
 
     def update_depth(self, t: float, depth: float) -> None:
         """Depth below the surface (m, positive down) from the pressure sensor."""

@@ -9,10 +9,12 @@ of log time; ``every`` records only every k-th step (long offline runs).
 from __future__ import annotations
 
 import hashlib
-import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+import numpy as np
+
+from rovpilot.physics.rotation import error_vectors as error_vectors_into
 from rovpilot.record import messages as m
 from rovpilot.record import topics as tp
 from rovpilot.record import viz
@@ -23,28 +25,16 @@ SEGMENTS_PER_MESSAGE = 2000
 
 def error_vectors(ref_eta: Sequence[float], ref_eta_dot: Sequence[float],
                   eta: Sequence[float], nu: Sequence[float]) -> tuple[list[float], list[float]]:
-    """(e, e_dot): e = eta_d - eta (angles wrapped), e_dot = eta_dot_d - J(eta) nu.
+    """(e, e_dot): e = eta_d - eta (NED, m and rad, angles wrapped to (-pi, pi] as the
+    controllers wrap them), e_dot = eta_dot_d - J(eta) nu; ``physics.rotation`` computes
+    both, so the logged error is the one the controller saw."""
+    e, e_dot = np.empty(6), np.empty(6)
+    error_vectors_into(_vec6(ref_eta), _vec6(ref_eta_dot), _vec6(eta), _vec6(nu), e, e_dot)
+    return e.tolist(), e_dot.tolist()
 
-    Plain floats (a few microseconds; numpy's 6x6 calls cost more at this size).
-    """
-    e = [float(a) - float(b) for a, b in zip(ref_eta, eta, strict=True)]
-    for i in (3, 4, 5):
-        e[i] = (e[i] + math.pi) % (2 * math.pi) - math.pi
-    phi, th, psi = float(eta[3]), float(eta[4]), float(eta[5])
-    u, v, w, p, q, r = (float(x) for x in nu)
-    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(th), math.sin(th),
-                              math.cos(psi), math.sin(psi))
-    tt = st / ct
-    eta_dot = (
-        cp * ct * u + (-sp * cf + cp * st * sf) * v + (sp * sf + cp * cf * st) * w,
-        sp * ct * u + (cp * cf + sf * st * sp) * v + (-cp * sf + st * sp * cf) * w,
-        -st * u + ct * sf * v + ct * cf * w,
-        p + sf * tt * q + cf * tt * r,
-        cf * q - sf * r,
-        (sf * q + cf * r) / ct,
-    )
-    e_dot = [float(a) - b for a, b in zip(ref_eta_dot, eta_dot, strict=True)]
-    return e, e_dot
+
+def _vec6(v: Sequence[float]) -> np.ndarray:
+    return np.ascontiguousarray(v, dtype=np.float64)[:6]
 
 
 def mission_message(name: str, text: str, path: str = "") -> m.Mission:

@@ -58,7 +58,7 @@ class Reference(Message):
 
 
 class Error(Message):
-    """Tracking error reference - actual per DOF (m, rad; angles wrapped to [-pi, pi)) and rates.
+    """Tracking error reference - actual per DOF (m, rad; angles wrapped to (-pi, pi]) and rates.
 
     Flat fields so a plot panel can address ``/control/error.x`` directly.
     """

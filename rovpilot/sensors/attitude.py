@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rovpilot.physics.rotation import wrap_angle
 from rovpilot.sensors.noise import GaussianBlock
 
 FloatArray = NDArray[np.float64]
@@ -46,9 +47,8 @@ class AttitudeEstimate:
 
 
 def wrap_pi(angle: float) -> float:
-    """Wrap an angle (rad) to (-pi, pi]."""
-    wrapped = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if wrapped == -math.pi else wrapped
+    """Wrap an angle (rad) to (-pi, pi] (``physics.rotation.wrap_angle``)."""
+    return float(wrap_angle(float(angle)))
 
 
 class AttitudeSensor:

@@ -14,12 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rovpilot.physics.constants import GRAVITY, STANDARD_GRAVITY
+from rovpilot.physics.rotation import down_in_body
 from rovpilot.sensors.noise import GaussianBlock
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-STANDARD_GRAVITY = 9.80665  # m/s^2, the value IMU datasheets and ArduPilot use for "1 g"
 
 
 @dataclass(frozen=True)
@@ -90,19 +91,20 @@ class ImuSample:
 
 
 def specific_force_body(
-    eta: ArrayLike, nu: ArrayLike, nu_dot: ArrayLike, gravity: float = STANDARD_GRAVITY
+    eta: ArrayLike, nu: ArrayLike, nu_dot: ArrayLike, gravity: float = GRAVITY
 ) -> FloatArray:
     """Specific force f = a - g in body frame (m/s^2) from the NED pose ``eta``, body
-    velocity ``nu`` and its derivative ``nu_dot``: a = v_dot + omega x v."""
-    phi, theta = np.asarray(eta, dtype=float)[3:5].tolist()
+    velocity ``nu`` and its derivative ``nu_dot``: a = v_dot + omega x v. ``gravity``
+    (m/s^2) is the local gravity of the world the vehicle is in (the plant's)."""
+    e = np.asarray(eta, dtype=float)
     u, v, w, p, q, r = np.asarray(nu, dtype=float)[:6].tolist()
     du, dv, dw = np.asarray(nu_dot, dtype=float)[:3].tolist()
-    ct = math.cos(theta)
-    # gravity in body frame: R^T [0, 0, g] = g [-sin(theta), cos(theta) sin(phi), cos cos]
+    down = np.empty(3)  # gravity in body frame: R^T [0, 0, g] = g R^T e_z
+    down_in_body(float(e[3]), float(e[4]), down)
     return np.array([
-        du + q * w - r * v + gravity * math.sin(theta),
-        dv + r * u - p * w - gravity * ct * math.sin(phi),
-        dw + p * v - q * u - gravity * ct * math.cos(phi),
+        du + q * w - r * v - gravity * down[0],
+        dv + r * u - p * w - gravity * down[1],
+        dw + p * v - q * u - gravity * down[2],
     ])
 
 

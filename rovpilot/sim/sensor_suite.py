@@ -9,12 +9,13 @@ sensor model of ``rovpilot.sensors`` at the plant's true state, feeds the sample
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from rovpilot.estimation import EstimatorConfig, Navigator
+from rovpilot.physics.constants import GRAVITY
 from rovpilot.sensors import (
     AttitudeConfig,
     AttitudeSensor,
@@ -66,7 +67,7 @@ class SensorSuite:
     """Sensors + navigator as a ``ClosedLoop`` estimator (see the module docstring)."""
 
     def __init__(self, tank: Tank, start: ArrayLike, setup: SensorSetup | None = None, *,
-                 density: float = 997.0, gravity: float = 9.81, seed: int = 0,
+                 density: float = 997.0, gravity: float = GRAVITY, seed: int = 0,
                  estimator: EstimatorConfig | None = None) -> None:
         self.setup = setup or SensorSetup()
         self.tank = tank
@@ -85,7 +86,9 @@ class SensorSuite:
             for i, name in enumerate(self.setup.sonars[:4])
         ]
         self.dvl = Dvl(self.start, seed=int(seeds[7])) if self.setup.dvl else None
-        self.navigator = Navigator(estimator, tank=tank)
+        self.gravity = gravity
+        self.navigator = Navigator(replace(estimator or EstimatorConfig(), gravity=gravity),
+                                   tank=tank)
         self._last_t = 0.0
         self._next_depth = 0.0
         self._next_sonar = 0.0
@@ -112,7 +115,7 @@ class SensorSuite:
         att = self.attitude.measure(eta, nu)
         nav.update_attitude(t, (att.roll, att.pitch, att.yaw),
                             (att.rollspeed, att.pitchspeed, att.yawspeed))
-        imu = self.imu.measure(specific_force_body(eta, nu, nu_dot), nu[3:])
+        imu = self.imu.measure(specific_force_body(eta, nu, nu_dot, self.gravity), nu[3:])
         nav.update_imu(t, imu.accel)
         if t >= self._next_depth:
             self._next_depth = t + 1.0 / self.setup.depth_rate

@@ -2,7 +2,9 @@
 
 The state vector is ``x = [eta (6), nu (6), f (n)]``: NED pose, body velocity and the
 actual thrust of each thruster (N). Parameters travel in one flat float64 array ``P``
-laid out by ``pack_params`` (offsets below), so a kernel call unboxes few arguments.
+laid out by ``pack_params``: the model block of ``rovpilot.physics.layout`` (the same
+packing the controller kernels read) followed by the actuator block below, so a kernel call
+unboxes few arguments. Rotations, g(eta) and C(nu) come from ``rovpilot.physics``.
 The plain-numpy reference of the same model is ``rovpilot.vehicle.model.VehicleModel``
 with ``rovpilot.vehicle.plant.ReferencePlant``; tests hold the two together.
 """
@@ -14,32 +16,26 @@ import math
 import numba
 import numpy as np
 
+from rovpilot.physics import layout as lay
+from rovpilot.physics.dynamics import coriolis_times, restoring
+from rovpilot.physics.rotation import euler_rate_matrix, rotation_zyx
 from rovpilot.vehicle.params import FloatArray
 from rovpilot.vehicle.supply import common_scale
 
-# Offsets into the packed parameter vector P.
-O_M = 0  # total inertia M (6x6, row-major)
-O_MINV = 36  # M^-1
-O_MRB = 72  # rigid-body inertia (for the current-relative split)
-O_MA = 108  # added mass
-O_DL = 144  # linear damping (6)
-O_DQ = 150  # quadratic damping (6)
-O_W = 156  # weight (N)
-O_BU = 157  # buoyancy (N)
-O_RG = 158  # CG (3, body, m)
-O_RB = 161  # CB (3, body, m)
-O_VC = 164  # water current (3, NED, m/s)
-O_TAU = 167  # thruster time constant (s)
-O_SLEW = 168  # thruster slew limit (N/s)
-O_FMAXF = 169  # max forward thrust (N)
-O_FMAXR = 170  # max reverse thrust (N, positive)
-O_CF = 171  # forward current coefficient: I = CF |F|^PF (A)
-O_PF = 172
-O_CR = 173  # reverse current coefficient: I = CR |F|^PR (A)
-O_PR = 174
-O_ILIM = 175  # supply current limit (A, all thrusters)
-O_N = 176  # thruster count
-O_B = 177  # thrust matrix B (6 x n, row-major)
+# The model block of P is ``rovpilot.physics.layout`` (M, M^-1, M_RB, M_A, damping, W, B,
+# r_g, r_b); the actuator block follows it at these offsets.
+O_VC = lay.MODEL_SIZE  # water current (3, NED, m/s)
+O_TAU = O_VC + 3  # thruster time constant (s)
+O_SLEW = O_TAU + 1  # thruster slew limit (N/s)
+O_FMAXF = O_SLEW + 1  # max forward thrust (N)
+O_FMAXR = O_FMAXF + 1  # max reverse thrust (N, positive)
+O_CF = O_FMAXR + 1  # forward current coefficient: I = CF |F|^PF (A)
+O_PF = O_CF + 1
+O_CR = O_PF + 1  # reverse current coefficient: I = CR |F|^PR (A)
+O_PR = O_CR + 1
+O_ILIM = O_PR + 1  # supply current limit (A, all thrusters)
+O_N = O_ILIM + 1  # thruster count
+O_B = O_N + 1  # thrust matrix B (6 x n, row-major)
 
 # Layout of the per-step output vector: nu_dot, tau_applied, current, supply scale.
 OUT_NUDOT = 0
@@ -52,47 +48,6 @@ OUT_SIZE = 14
 def packed_size(n_thrusters: int) -> int:
     """Length of P for ``n_thrusters`` thrusters."""
     return O_B + 6 * n_thrusters
-
-
-@numba.njit(cache=True)
-def rotation_zyx(phi: float, theta: float, psi: float, R: FloatArray) -> None:
-    """Write Rzyx(phi, theta, psi) (body -> NED, as ``gnc.Rzyx``) into the 3x3 ``R``."""
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
-    R[0, 0] = cpsi * cth
-    R[0, 1] = -spsi * cphi + cpsi * sth * sphi
-    R[0, 2] = spsi * sphi + cpsi * cphi * sth
-    R[1, 0] = spsi * cth
-    R[1, 1] = cpsi * cphi + sphi * sth * spsi
-    R[1, 2] = -cpsi * sphi + sth * spsi * cphi
-    R[2, 0] = -sth
-    R[2, 1] = cth * sphi
-    R[2, 2] = cth * cphi
-
-
-@numba.njit(cache=True)
-def _coriolis_force(P: FloatArray, o: int, nu: FloatArray, out: FloatArray) -> None:
-    """out += C(nu) nu for the inertia matrix stored at P[o:o+36] (Fossen's m2c)."""
-    a = np.empty(3)
-    b = np.empty(3)
-    for i in range(3):
-        s1 = 0.0
-        s2 = 0.0
-        for j in range(6):
-            s1 += 0.5 * (P[o + 6 * i + j] + P[o + 6 * j + i]) * nu[j]
-            s2 += 0.5 * (P[o + 6 * (i + 3) + j] + P[o + 6 * j + i + 3]) * nu[j]
-        a[i] = s1
-        b[i] = s2
-    # C = [[0, -S(a)], [-S(a), -S(b)]];  -S(a) w = -(a x w) = w x a
-    v1x, v1y, v1z = nu[0], nu[1], nu[2]
-    v2x, v2y, v2z = nu[3], nu[4], nu[5]
-    out[0] += v2y * a[2] - v2z * a[1]
-    out[1] += v2z * a[0] - v2x * a[2]
-    out[2] += v2x * a[1] - v2y * a[0]
-    out[3] += (v1y * a[2] - v1z * a[1]) + (v2y * b[2] - v2z * b[1])
-    out[4] += (v1z * a[0] - v1x * a[2]) + (v2z * b[0] - v2x * b[2])
-    out[5] += (v1x * a[1] - v1y * a[0]) + (v2x * b[1] - v2y * b[0])
 
 
 _common_scale = numba.njit(cache=True)(common_scale)
@@ -149,19 +104,15 @@ def derivative(
     actuation, the commanded tau itself (then thrust states are frozen). Writes the
     generalized thruster force B f into ``tau_out``."""
     n = int(P[O_N])
-    phi, theta, psi = x[3], x[4], x[5]
     R = np.empty((3, 3))
-    rotation_zyx(phi, theta, psi, R)
+    T = np.empty((3, 3))
+    rotation_zyx(x[3], x[4], x[5], R)
+    euler_rate_matrix(x[3], x[4], T)
     nu = x[6:12]
     # eta_dot = J(eta) nu
     for i in range(3):
         xdot[i] = R[i, 0] * nu[0] + R[i, 1] * nu[1] + R[i, 2] * nu[2]
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
-    p, q, r = nu[3], nu[4], nu[5]
-    xdot[3] = p + (sphi * q + cphi * r) * sth / cth
-    xdot[4] = cphi * q - sphi * r
-    xdot[5] = (sphi * q + cphi * r) / cth
+        xdot[3 + i] = T[i, 0] * nu[3] + T[i, 1] * nu[4] + T[i, 2] * nu[5]
     # relative velocity to the water: nu_r = nu - [R^T v_c; 0]
     nu_r = np.empty(6)
     vcx, vcy, vcz = P[O_VC], P[O_VC + 1], P[O_VC + 2]
@@ -182,30 +133,25 @@ def derivative(
             tau_out[i] = 0.0
         rhs[i] = s
     # - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta)
-    cor = np.zeros(6)
+    cor = np.empty(6)
     has_current = vcx != 0.0 or vcy != 0.0 or vcz != 0.0
     if has_current:
-        _coriolis_force(P, O_MRB, nu, cor)
-        _coriolis_force(P, O_MA, nu_r, cor)
+        cor_a = np.empty(6)
+        coriolis_times(P, lay.MRB, nu, nu, cor)
+        coriolis_times(P, lay.MA, nu_r, nu_r, cor_a)
+        for i in range(6):
+            cor[i] += cor_a[i]
     else:
-        _coriolis_force(P, O_M, nu, cor)
-    W, Bu = P[O_W], P[O_BU]
-    rg0, rg1, rg2 = P[O_RG], P[O_RG + 1], P[O_RG + 2]
-    rb0, rb1, rb2 = P[O_RB], P[O_RB + 1], P[O_RB + 2]
+        coriolis_times(P, lay.M, nu, nu, cor)
     g = np.empty(6)
-    g[0] = (W - Bu) * sth
-    g[1] = -(W - Bu) * cth * sphi
-    g[2] = -(W - Bu) * cth * cphi
-    g[3] = -(rg1 * W - rb1 * Bu) * cth * cphi + (rg2 * W - rb2 * Bu) * cth * sphi
-    g[4] = (rg2 * W - rb2 * Bu) * sth + (rg0 * W - rb0 * Bu) * cth * cphi
-    g[5] = -(rg0 * W - rb0 * Bu) * cth * sphi - (rg1 * W - rb1 * Bu) * sth
+    restoring(P, x[:6], g)
     for i in range(6):
         vr = nu_r[i]
-        rhs[i] -= cor[i] + (P[O_DL + i] + P[O_DQ + i] * abs(vr)) * vr + g[i]
+        rhs[i] -= cor[i] + (P[lay.DL + i] + P[lay.DQ + i] * abs(vr)) * vr + g[i]
     for i in range(6):
         acc = 0.0
         for j in range(6):
-            acc += P[O_MINV + 6 * i + j] * rhs[j]
+            acc += P[lay.MINV + 6 * i + j] * rhs[j]
         xdot[6 + i] = acc
     # thruster states: first-order lag with slew limit
     if ideal:

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from rovpilot.exceptions import VehicleConfigError
+from rovpilot.physics.constants import GRAVITY
 from rovpilot.vehicle.params import (
-    STANDARD_GRAVITY,
     FloatArray,
     ThrusterLayout,
     VehicleParams,
@@ -172,7 +172,7 @@ class _Builder:
 
         fluid = self.table(doc, "fluid", _FLUID_KEYS, "fluid", required=False)
         density = self.number(fluid, "density", "fluid", positive=True, default=997.0)
-        gravity = self.number(fluid, "gravity", "fluid", positive=True, default=STANDARD_GRAVITY)
+        gravity = self.number(fluid, "gravity", "fluid", positive=True, default=GRAVITY)
 
         body = self.table(doc, "body", _BODY_KEYS, "body")
         size = self.array(body, "size", "body", ((3,),))

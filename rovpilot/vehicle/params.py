@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from rovpilot.physics.constants import GRAVITY
+
 FloatArray = NDArray[np.float64]
 
-STANDARD_GRAVITY = 9.81  # m/s^2, the value Fossen's models use
 
 
 def frozen_array(values: object, shape: tuple[int, ...]) -> FloatArray:
@@ -77,7 +78,7 @@ class VehicleParams:
     quadratic_damping: FloatArray
     thrusters: ThrusterLayout
     fluid_density: float = 997.0
-    gravity: float = STANDARD_GRAVITY
+    gravity: float = GRAVITY
     description: str = ""
     notes: tuple[str, ...] = field(default_factory=tuple)
 

@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rovpilot.physics.layout import pack_model
 from rovpilot.vehicle import kernels
 from rovpilot.vehicle.disturbance import (
     DisturbanceConfig,
@@ -51,21 +52,12 @@ def pack_params(
     params: VehicleParams, current_ned: ArrayLike = (0.0, 0.0, 0.0), voltage: float | None = None,
     ideal: bool = False,
 ) -> FloatArray:
-    """Flatten one vehicle into the kernel's parameter vector (see ``kernels`` offsets)."""
+    """Flatten one vehicle into the kernel's parameter vector: the shared model block
+    (``physics.layout``) then the actuator block (``kernels`` offsets)."""
     model = VehicleModel(params)
     th = params.thrusters
     n = th.count
-    P = np.zeros(kernels.packed_size(n))
-    P[kernels.O_M : kernels.O_M + 36] = model.M.ravel()
-    P[kernels.O_MINV : kernels.O_MINV + 36] = model.M_inv.ravel()
-    P[kernels.O_MRB : kernels.O_MRB + 36] = model.M_RB.ravel()
-    P[kernels.O_MA : kernels.O_MA + 36] = model.M_A.ravel()
-    P[kernels.O_DL : kernels.O_DL + 6] = params.linear_damping
-    P[kernels.O_DQ : kernels.O_DQ + 6] = params.quadratic_damping
-    P[kernels.O_W] = params.weight
-    P[kernels.O_BU] = params.buoyancy
-    P[kernels.O_RG : kernels.O_RG + 3] = params.r_g
-    P[kernels.O_RB : kernels.O_RB + 3] = params.r_b
+    P = pack_model(model, kernels.packed_size(n))
     P[kernels.O_VC : kernels.O_VC + 3] = np.asarray(current_ned, dtype=float)
     P[kernels.O_TAU] = th.time_constant
     P[kernels.O_SLEW] = th.slew_rate

@@ -44,7 +44,7 @@ def test_model_terms_match_vehicle_model(phi: float, theta: float, nu: list[floa
     P = terms.pack_model(m)
     n, xv = np.array(nu), np.array(x)
     out = np.empty(6)
-    terms.coriolis_times(P, n, xv, out)
+    terms.coriolis_times(P, 0, n, xv, out)
     np.testing.assert_allclose(out, m.coriolis(n) @ xv, atol=1e-10)
     eta = np.array([0.0, 0.0, 0.0, phi, theta, 0.3])
     terms.restoring(P, eta, out)

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from rovpilot.physics.constants import GRAVITY, STANDARD_GRAVITY
 from rovpilot.sensors import (
     AttitudeConfig,
     AttitudeSensor,
@@ -26,7 +27,6 @@ from rovpilot.sensors import (
     pressure_at_depth,
     specific_force_body,
 )
-from rovpilot.sensors.imu import STANDARD_GRAVITY
 from rovpilot.vehicle.gnc import Rzyx
 from rovpilot.world import cabin, pool
 
@@ -48,9 +48,13 @@ def test_specific_force_matches_the_rotation_matrix_form(phi, theta, psi, nu, nu
 
 def test_imu_at_rest_reads_minus_one_g_quantized():
     imu = Imu(QUIET_IMU, seed=1)
-    s = imu.measure(specific_force_body(np.zeros(6), np.zeros(6), np.zeros(6)), np.zeros(3))
+    s = imu.measure(specific_force_body(np.zeros(6), np.zeros(6), np.zeros(6),
+                                        STANDARD_GRAVITY), np.zeros(3))
     assert s.accel_counts.tolist() == [0, 0, -16384]
     assert s.accel_mg == pytest.approx([0.0, 0.0, -1000.0])
+    # in the simulated world (local gravity 9.81 m/s^2) rest reads 9.81 / g_n in counts of g_n
+    local = imu.measure(specific_force_body(np.zeros(6), np.zeros(6), np.zeros(6)), np.zeros(3))
+    assert local.accel_counts.tolist() == [0, 0, -round(16384 * GRAVITY / STANDARD_GRAVITY)]
     assert np.allclose(s.accel, s.accel_counts * STANDARD_GRAVITY / 16384)
     w = np.array([0.1, -0.2, 0.3])
     g = imu.measure(np.zeros(3), w)

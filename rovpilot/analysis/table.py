@@ -60,6 +60,8 @@ def format_table(r: dict[str, Any]) -> str:
         out.append("timing (ms):  " + "; ".join(
             f"{k} mean {1e3 * v['mean']:.3f} p99 {1e3 * v['p99']:.3f} max {1e3 * v['max']:.3f}"
             for k, v in r["timing"].items()))
+    else:
+        out.append("timing: not measured (the log has no /timing topic)")
     internals = r.get("controller_internals")
     if internals:
         out.append("controller internals (min / max / final, over all components):")

@@ -1,5 +1,6 @@
-"""Analysis benchmark: write a synthetic wall run (reference + truth at 50 Hz, default 24 h)
-then time ``rovpilot analyze --json`` on it in a child process and report its peak RSS."""
+"""Analysis benchmark on a real log: ``rovpilot analyze --json`` timed in a child process
+(with its peak RSS) on a run recorded by ``rovpilot sim`` (every topic a real run carries),
+either one given with ``--log`` or one flown here from ``--mission``."""
 
 from __future__ import annotations
 
@@ -30,50 +31,79 @@ _CHILD = (
     "    f.write(str(peak))\n"
     "sys.exit(rc)\n"
 )
+#: The requirement: a 24 h log at 50 Hz analysed within this many seconds.
+BAR_S = 60.0
+BAR_SAMPLES = 24 * 3600 * 50
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--hours", type=float, default=24.0,
-                        help="vehicle hours to synthesise (default 24)")
-    parser.add_argument("--rate", type=float, default=50.0, help="samples per second")
-    parser.add_argument("--log", metavar="FILE.mcap",
-                        help="keep the synthetic log here (reused if it exists)")
+    parser.add_argument("--log", metavar="RUN",
+                        help="analyse this recorded run (MCAP file, run directory or "
+                             "NAME.mcap), e.g. one written by `rovpilot sim`")
+    parser.add_argument("--mission", default="mission_files/wall_lawnmower.toml",
+                        help="without --log: fly this mission with `rovpilot sim` (its "
+                             "defaults: sensors, navigator, 50 Hz, every step recorded) and "
+                             "analyse that log (default mission_files/wall_lawnmower.toml)")
+    parser.add_argument("--duration", type=float,
+                        help="without --log: seconds of the mission to fly (default: all)")
+
+
+def _child(rss_file: Path, *argv: str) -> tuple[subprocess.CompletedProcess[str], float]:
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", _CHILD, str(rss_file), *argv],
+                          stdout=subprocess.PIPE, text=True, check=False,
+                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    return proc, time.perf_counter() - t0
+
+
+def _fly(mission: str, duration: float | None, log: Path, rss_file: Path) -> float:
+    argv = ["sim", mission, "--log", str(log), "--no-progress", "--json"]
+    if duration is not None:
+        argv += ["--duration", str(duration)]
+    proc, elapsed = _child(rss_file, *argv)
+    if proc.returncode != 0:
+        raise RuntimeError(f"rovpilot sim {mission} failed (exit {proc.returncode})")
+    return elapsed
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    from rovpilot.record.synthetic import write_synthetic_run
+    from rovpilot.record.reader import LogReader, expand_run
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(args.log) if args.log else Path(tmp) / "synthetic.mcap"
-        generated = None
-        if not path.exists():
-            t0 = time.perf_counter()
-            write_synthetic_run(path, args.hours, args.rate, offset=(0.01, 0.02, 0.005),
-                                ramp=(0.0, 1e-6, 0.0))
-            generated = time.perf_counter() - t0
         rss_file = Path(tmp) / "rss.txt"
-        t0 = time.perf_counter()
-        proc = subprocess.run(
-            [sys.executable, "-c", _CHILD, str(rss_file), "analyze", str(path), "--json"],
-            stdout=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
-            check=False,
-        )
-        elapsed = time.perf_counter() - t0
+        flown_s = None
+        if args.log:
+            log = Path(args.log)
+        else:
+            log = Path(tmp) / "run"
+            flown_s = _fly(args.mission, args.duration, log, rss_file)
+        paths = expand_run([log])
+        counts = LogReader(paths).message_counts()
+        size = sum(p.stat().st_size for p in paths)
+        proc, elapsed = _child(rss_file, "analyze", *map(str, paths), "--json",
+                               "--no-progress")
         if proc.returncode != 0:
             raise RuntimeError(f"rovpilot analyze failed (exit {proc.returncode}); see stderr")
         result = json.loads(proc.stdout)
         rss_kb = int(rss_file.read_text())
-        size = path.stat().st_size
+    samples = int(result["samples"])
+    span_s = float(result.get("duration_s") or 0.0)
+    messages = sum(counts.values())
+    us_per_sample = elapsed / max(samples, 1) * 1e6  # incl. interpreter start: short logs
     return {
-        "hours": args.hours,
-        "rate_hz": args.rate,
-        "samples_per_topic": result["samples"],
+        "log": str(args.log) if args.log else f"flown: {args.mission}",
+        "files": len(paths),
         "file_mb": size / 1e6,
-        "generate_s": generated,
+        "topics": len(counts),
+        "messages": messages,
+        "samples_per_topic": samples,
+        "vehicle_hours": span_s / 3600.0,
+        "fly_s": flown_s,
         "analyze_s": elapsed,
-        "messages_per_s": 2 * result["samples"] / elapsed,
+        "analyze_us_per_sample": us_per_sample,
+        "messages_per_s": messages / elapsed,
         "analyze_peak_rss_mb": rss_kb / 1024.0,
-        "checkpoints": result["checkpoints"],
-        "bar_s": 60.0,
-        "within_bar": elapsed <= 60.0,
+        "bar": f"{BAR_SAMPLES} samples per topic (24 h at 50 Hz) within {BAR_S:g} s",
+        "within_bar": (elapsed <= BAR_S) if samples >= BAR_SAMPLES else None,
+        "message_counts": counts,
     }

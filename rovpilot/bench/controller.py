@@ -1,5 +1,6 @@
 """µs per controller step (model terms included): compiled MDSMAC against its numpy
-reference, the baselines, and the whole 20 s closed-loop case at 1 kHz."""
+reference, the baselines, the per-period pieces around the step (internal_state, allocation
+unsaturated and saturated, PWM conversion, navigator), and the 20 s case at 1 kHz."""
 
 from __future__ import annotations
 
@@ -17,6 +18,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reference-steps", type=int, default=2_000,
                         help="steps timed for the numpy MDSMAC reference (default 2000)")
     parser.add_argument("--gains", default="ideal-1khz", help="gain preset (ideal-1khz)")
+    parser.add_argument("--component-calls", type=int, default=20_000,
+                        help="calls timed per component (internal_state, allocate, "
+                             "pwm_from_thrust, navigator; default 20000)")
     parser.add_argument("--case", action="store_true",
                         help="also time one 20 s paper-table2 case (K = 10) per controller")
 
@@ -57,6 +61,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     out["mdsmac_speedup"] = out["mdsmac_reference_us_per_step"] / out["mdsmac_us_per_step"]
     out["mdsmac_bar_us"] = 20.0
     out["mdsmac_bar_met"] = out["mdsmac_us_per_step"] <= 20.0
+    from rovpilot.bench.components import measure
+
+    out.update(measure(model, make_controller("mdsmac", model, args.gains),
+                       args.component_calls))
     if args.case:
         from rovpilot.sim.scenarios import run_case
 

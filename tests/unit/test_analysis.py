@@ -221,3 +221,17 @@ def test_truncated_estimate_only_log(tmp_path: Path) -> None:
     assert r["actual_topic"] == tp.ESTIMATE and r["recovered"]
     assert 1000 < r["samples"] < 2000
     np.testing.assert_allclose(r["mae"], [0.05, 0.0, 0.0], atol=1e-12)
+
+
+def test_log_without_timing_reports_not_measured(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """No /timing topic (e.g. an in-process run): "not measured", never zeros or a crash."""
+    path = tmp_path / "no_timing.mcap"
+    write_synthetic_run(path, 0.01)
+    r, _ = analyze_run([path])
+    assert r["timing"] is None
+    assert main(["analyze", str(path), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "timing: not measured" in out
+    assert main(["analyze", str(path), "--no-progress", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["timing"] is None

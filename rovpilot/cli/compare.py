@@ -1,4 +1,4 @@
-"""``rovpilot compare SCENARIO``: run a named scenario (experiments.md S1, S5) for every
+"""``rovpilot compare SCENARIO``: run a named scenario (docs/experiments.md S1, S5) for every
 controller, K and held-out seed in parallel worker processes; print the tables beside the
 paper's Table 2 and the bar (or one JSON object with ``--json``)."""
 
@@ -13,11 +13,12 @@ from typing import Any
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the ``compare`` sub-command."""
+    from rovpilot.sim.scenarios import SCENARIOS
+
     p = subparsers.add_parser(
         "compare", help="compare controllers on a named scenario (paper Table 2, ...)",
         description="Run a scenario for each controller, disturbance K and held-out seed; "
-                    "scenarios: paper-table2, paper-table2-thrusters, paper-strong, "
-                    "paper-longrun.")
+                    f"scenarios: {', '.join(SCENARIOS)}.")
     p.add_argument("scenario", help="scenario name")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--markdown", action="store_true", help="print markdown tables")

@@ -1,9 +1,11 @@
 """Record a control loop's standard topics (docs/logging.md) with one call per step.
 
-The daemon, ``rovpilot sim`` and firmware_sim share this so their logs analyse the same
-way. ``step`` takes the loop's values (numpy arrays are copied by encoding) and the step's
-vehicle time in ns; the 3D-view topics (/vehicle/pose, /tf) go out at ``viz_period_s``
-of log time; ``every`` records only every k-th step (long offline runs).
+``rovpilot sim`` records through this, and so should every control loop (the MAVLink
+daemon), so their logs analyse the same way. firmware_sim records nothing: only an
+in-process run has ground truth (/sim/truth). ``step`` takes the loop's values (numpy
+arrays are copied by encoding) and the step's vehicle time in ns; the 3D-view topics
+(/vehicle/pose, /tf) go out at ``viz_period_s`` of log time; ``every`` records only every
+k-th step (long offline runs). Cost per step: ``rovpilot bench record`` (loop_step_us).
 """
 
 from __future__ import annotations

@@ -51,5 +51,8 @@ def test_dvl_rangefinder_and_collision_events(start_sim, connect, tmp_path):
         if text is not None:
             break
     assert text is not None and "wall y=width" in text.text
-    rng = client.recv_match("DISTANCE_SENSOR", 5.0)
-    assert rng.current_distance < 60  # stopped at the wall: less than the half width
+    # stopped at the wall: the centre half a length (0.55 m) from it. Read from the DVL, not
+    # the sonar: pressed against the wall the vehicle rolls, which lengthens the beam's path
+    # by a time-dependent amount (the old range check raced the test's own scheduling).
+    pos = client.recv_match("LOCAL_POSITION_NED", 5.0)
+    assert pos.y == pytest.approx(6.0 - 0.55, abs=0.05)

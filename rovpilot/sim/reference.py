@@ -17,7 +17,7 @@ class Helix:
     """eta_d = [r sin(a t), r cos(a t), b t, 0, 0, 0] (the paper's helix).
 
     ``radius`` r (m), ``rate`` a (rad/s), ``climb`` b (m/s, positive down in NED).
-    Horizontal speed r a: 0.5 m/s with the defaults (experiments.md S1).
+    Horizontal speed r a: 0.5 m/s with the defaults (docs/experiments.md S1).
     """
 
     radius: float = 10.0

@@ -1,4 +1,4 @@
-"""Tables and the bar of the controller comparison (experiments.md S1): text and
+"""Tables and the bar of the controller comparison (docs/experiments.md S1): text and
 markdown renderings of aggregated results, beside the paper's Table 2 (its K = 10 runs)."""
 
 from __future__ import annotations

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -13,15 +14,36 @@ from rovpilot.sim.scenarios import SCENARIOS, aggregate, get_scenario, run_case
 from rovpilot.sim.tuning import candidate_gains, dimension, objective
 
 
-def test_scenarios_match_experiments_md() -> None:
-    t2 = get_scenario("paper-table2")
-    assert t2.duration == 20.0 and t2.plant_dt == 0.001 and t2.actuation == "ideal"
-    assert t2.eta0 == (0.0, 10.0, 0.0, 0.0, 0.0, 0.0) and t2.K_values == (1.0, 10.0, 100.0)
-    assert not set(t2.seeds) & set(t2.tuning_seeds)  # held-out seeds
-    assert get_scenario("paper-strong").eta0[:2] == (0.1, 1.0)
-    assert get_scenario("paper-table2-thrusters").actuation == "thrusters"
-    lr = get_scenario("paper-longrun")
-    assert lr.duration == 100_000.0 and lr.gains_override["mdsmac"] == "paper-longrun"
+def _documented_scenarios() -> dict[str, list[str]]:
+    """Rows of the scenario table in docs/experiments.md: name -> cells."""
+    text = (Path(__file__).resolve().parents[2] / "docs" / "experiments.md").read_text()
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("| `") and len(cells) == 12:
+            rows[cells[0].strip("`")] = cells
+    return rows
+
+
+def _numbers(cell: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in cell.replace(",", " ").split())
+
+
+def test_scenarios_match_docs_experiments() -> None:
+    """docs/experiments.md's scenario table is what SCENARIOS runs, cell by cell."""
+    rows = _documented_scenarios()
+    assert set(rows) == set(SCENARIOS)
+    for name, cells in rows.items():
+        sc = SCENARIOS[name]
+        (_, _, duration, plant_dt, period, eta0, K, seeds, tuning, actuation, gains, bar) = cells
+        assert _numbers(duration) == (sc.duration,), name
+        assert _numbers(plant_dt) == (sc.plant_dt,) and _numbers(period) == (sc.control_period,)
+        assert _numbers(eta0) == sc.eta0 and _numbers(K) == sc.K_values, name
+        assert _numbers(seeds) == sc.seeds and _numbers(tuning) == sc.tuning_seeds, name
+        assert not set(sc.seeds) & set(sc.tuning_seeds)  # held-out seeds
+        assert actuation == sc.actuation, name
+        assert gains.strip("`") == sc.gains_override.get("mdsmac", sc.default_gains), name
+        assert bar == ("yes" if sc.bar else "no"), name
     with pytest.raises(ValueError, match="known"):
         get_scenario("nope")
 

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -148,6 +149,7 @@ def _load(plan: Plan):
     return loads_mission(_toml(doc), "random.toml")
 
 
+@pytest.mark.slow
 @given(plans())
 def test_random_missions_are_smooth_bounded_and_the_right_length(plan: Plan) -> None:
     mission = _load(plan)

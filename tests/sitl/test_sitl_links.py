@@ -56,6 +56,7 @@ def _lockstep_run(start_sim, connect, world: Path, seed: int, steps: int = 150) 
     return trace
 
 
+@pytest.mark.slow
 def test_lockstep_same_seed_same_trajectory(start_sim, connect, tmp_path):
     world = tmp_path / "world.toml"
     world.write_text(WORLD)
@@ -88,6 +89,7 @@ def _ask(client) -> object:
     return client.recv_match("PARAM_VALUE", 1.5, lambda m: m.param_id == "SYSID_MYGCS")
 
 
+@pytest.mark.slow
 def test_signing_rejects_unsigned_and_wrongly_signed(start_sim, connect):
     key = bytes(range(32))
     sim = start_sim("--speedup", "4", "--signing-key", key.hex())
@@ -108,6 +110,7 @@ def test_without_a_key_unsigned_frames_are_fine(start_sim, connect):
     assert reply is not None and not reply.get_signed()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("mavproxy.py") is None
                     and not (Path(sys.executable).parent / "mavproxy.py").exists(),
                     reason="MAVProxy not installed")

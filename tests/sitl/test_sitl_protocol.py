@@ -198,6 +198,7 @@ def test_udp_endpoint(start_sim):
         sock.close()
 
 
+@pytest.mark.slow
 def test_bad_endpoint_and_key_are_reported():
     with pytest.raises(RuntimeError, match="endpoint"):
         spawn(["--endpoint", "carrier-pigeon:1"])

@@ -69,6 +69,7 @@ def test_heave_terminal_velocity(name: str) -> None:
     assert np.allclose(plant.nu[[0, 1, 3, 4, 5]], 0.0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_agrees_with_scipy_radau() -> None:
     """RK4 (5 ms) with thruster lag and slew against Radau (rtol 1e-9) over a 10 s
     manoeuvre of piecewise-constant thrust commands."""

@@ -18,6 +18,7 @@ from typing import Any
 
 from rovpilot.link.encode import ORIENTATION_BEAMS
 from rovpilot.link.timesync import TimeBase
+from rovpilot.physics.constants import STANDARD_GRAVITY
 from rovpilot.samples import (
     AttitudeSample,
     DepthSample,
@@ -29,7 +30,6 @@ from rovpilot.samples import (
     ServoSample,
 )
 from rovpilot.sensors.depth import ardusub_depth
-from rovpilot.sensors.imu import STANDARD_GRAVITY
 
 #: A sample this much (s) older than the previous one of its kind means the autopilot
 #: rebooted: accepted and counted as a reset instead of dropped as out of order.

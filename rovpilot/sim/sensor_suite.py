@@ -12,7 +12,7 @@ Seeded; no clocks, no I/O.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,6 +22,8 @@ from rovpilot.estimation.feed import NavigatorFeed
 from rovpilot.link import encode
 from rovpilot.link.decode import TelemetryDecoder
 from rovpilot.link.timesync import TimeBase
+from rovpilot.physics.constants import GRAVITY
+from rovpilot.samples import Sample
 from rovpilot.sensors import (
     AttitudeConfig,
     AttitudeSensor,
@@ -72,7 +74,7 @@ class SensorSuite:
     """Sensors + navigator as a ``ClosedLoop`` estimator (see the module docstring)."""
 
     def __init__(self, tank: Tank, start: ArrayLike, setup: SensorSetup | None = None, *,
-                 density: float = 997.0, gravity: float = 9.81, seed: int = 0,
+                 density: float = 997.0, gravity: float = GRAVITY, seed: int = 0,
                  estimator: EstimatorConfig | None = None) -> None:
         self.setup = setup or SensorSetup()
         self.tank = tank
@@ -91,9 +93,12 @@ class SensorSuite:
             for i, name in enumerate(self.setup.sonars[:4])
         ]
         self.dvl = Dvl(self.start, seed=int(seeds[7])) if self.setup.dvl else None
-        self.navigator = Navigator(estimator, tank=tank)
+        self.gravity = gravity
+        self.navigator = Navigator(replace(estimator or EstimatorConfig(), gravity=gravity),
+                                   tank=tank)
         self.feed = NavigatorFeed(self.navigator)
         self.decoder = self._new_decoder()
+        self._batch: list[Sample] = []
         self._last_t = 0.0
         self._next_depth = 0.0
         self._next_sonar = 0.0
@@ -122,8 +127,8 @@ class SensorSuite:
         self.imu.step(dt)
         self.attitude.step(dt)
         self._emit(t, encode.attitude(t, self.attitude.measure(eta, nu)))
-        self._emit(t, encode.raw_imu(t, self.imu.measure(specific_force_body(eta, nu, nu_dot),
-                                                         nu[3:])))
+        self._emit(t, encode.raw_imu(t, self.imu.measure(
+            specific_force_body(eta, nu, nu_dot, self.gravity), nu[3:])))
         if t >= self._next_depth:
             self._next_depth = t + 1.0 / self.setup.depth_rate
             self._emit(t, encode.scaled_pressure2(t, self.pressure.measure(float(eta[2]))))
@@ -139,10 +144,12 @@ class SensorSuite:
                 c = sonar.config
                 self._emit(t, encode.distance_sensor(t, d, c.min_range, c.max_range,
                                                      encode.sensor_orientation(beam), i))
+        self.feed.apply_all(self._batch)  # in the daemon's canonical order
+        self._batch.clear()
         return self.navigator.estimate(t)
 
     def _emit(self, t: float, msg: object) -> None:
-        """Decode one built message as the daemon would and feed the navigator."""
+        """Decode one built message as the daemon would; fed at the end of the period."""
         sample = self.decoder.decode(msg, t)
         if sample is not None:
-            self.feed.apply(sample)
+            self._batch.append(sample)

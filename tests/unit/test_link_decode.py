@@ -14,6 +14,7 @@ from rovpilot.link import encode
 from rovpilot.link.decode import TelemetryDecoder
 from rovpilot.link.timesync import TimeBase
 from rovpilot.link.transport import encode_frame
+from rovpilot.physics.constants import STANDARD_GRAVITY
 from rovpilot.samples import (
     AttitudeSample,
     DepthSample,
@@ -23,7 +24,6 @@ from rovpilot.samples import (
     ServoSample,
 )
 from rovpilot.sensors import AttitudeEstimate, Imu, ImuConfig, PressureSample, ardusub_depth
-from rovpilot.sensors.imu import STANDARD_GRAVITY
 
 
 def _wire(msg: mavlink.MAVLink_message, src: tuple[int, int] = (1, 1)) -> mavlink.MAVLink_message:

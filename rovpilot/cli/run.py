@@ -50,6 +50,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--set-gcs-sysid", action="store_true", default=None,
                    help="set MAV_GCS_SYSID/SYSID_MYGCS to our system id instead of refusing")
     p.add_argument("--arm", action="store_true", default=None, help="arm before the mission")
+    p.add_argument("--bump-test", action="store_true", default=None,
+                   help="before flying, pulse each thruster alone and check that the vehicle "
+                        "turns (or accelerates) the way the preset's geometry says")
     p.add_argument("--anchor", choices=("start", "config"),
                    help="tie the tank frame to the vehicle's pose at start (default) or to "
                         "the configured tank origin in the autopilot's local frame")
@@ -111,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     overrides: dict[str, Any] = {
         "system_id": args.system_id, "component_id": args.component_id,
         "rate_hz": args.rate, "configure": True if builtin else args.configure,
-        "set_gcs_sysid": args.set_gcs_sysid, "arm": args.arm,
+        "set_gcs_sysid": args.set_gcs_sysid, "arm": args.arm, "bump_test": args.bump_test,
         # firmware_sim's local frame is the tank frame: its corner at the local origin
         "anchor": args.anchor or ("config" if builtin else None),
         "on_failsafe": args.on_failsafe}

@@ -173,6 +173,7 @@ class Daemon:
         self._neutral_seen = False
         self.measured_rates: dict[str, float] = {}
         self._pending: list[Sample] = []
+        self.collect: list[Sample] | None = None  # samples kept for the bump test
         self._next_hb_t = -math.inf
 
     # --- messages ------------------------------------------------------------------------
@@ -206,6 +207,8 @@ class Daemon:
 
     def _on_sample(self, s: Sample, wall: float) -> None:
         self.latest[type(s)] = s
+        if self.collect is not None:
+            self.collect.append(s)
         sup = self.supervisor
         if self.rate_counts is not None:
             name = type(s).__name__

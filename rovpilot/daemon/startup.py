@@ -10,13 +10,17 @@
 5. stream rates requested with MAV_CMD_SET_MESSAGE_INTERVAL (REQUEST_DATA_STREAM when that
    is refused), then measured over ``measure_s`` s of neutral commands, which also show
    whether SERVO_OUTPUT_RAW follows our overrides;
-6. arming, only when asked.
+6. with ``bump_test``, each thruster's sign: a short low-thrust pulse on one thruster at a
+   time, and the body rate (or acceleration) it causes against the one the preset's
+   geometry predicts;
+7. arming, only when asked.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from rovpilot.daemon.exceptions import StartupError
@@ -60,6 +64,8 @@ def run(d: Daemon) -> None:
     request_streams(d)
     wait_for_position(d)
     measure(d)
+    if s.bump_test:
+        bump_test(d)
     if s.arm:
         result = link.command(400, 1)
         if result != MAV_RESULT_ACCEPTED:
@@ -236,3 +242,93 @@ def measure(d: Daemon) -> None:
                            "follow our overrides (GCS sysid or SERVOn_FUNCTION?)")
     d.check(f"outputs follow the overrides: SERVO_OUTPUT_RAW reads {esc.NEUTRAL_US} us on "
             f"outputs {d.outputs[0] + 1}..{d.outputs[-1] + 1}")
+
+
+#: Bump test: thrust of the pulse (fraction of the forward limit), its length and the pause
+#: after it (s), and the smallest predicted change counted as a verdict.
+BUMP_FRACTION = 0.2
+BUMP_S = 0.5
+SETTLE_S = 1.0
+MIN_RATE_CHANGE = 0.01  # rad/s
+MIN_ACCEL_CHANGE = 0.05  # m/s^2
+
+
+def _pulse(d: Daemon, pwm: list[int], seconds: float) -> list:
+    """Command ``pwm`` for ``seconds`` of loop time (every tick answered); the samples that
+    arrived meanwhile."""
+    d.collect = []
+    tick = d.driver.next_tick()
+    end = tick.t + seconds
+    while True:  # every tick gets its command (lockstep waits for it)
+        d.link.override(d.channels, pwm)
+        d.supervisor.commanded(tick.t, tuple(pwm))
+        if tick.t >= end:
+            break
+        tick = d.driver.next_tick()
+    got, d.collect = d.collect, None
+    return got
+
+
+def _response(samples: list, t_from: float) -> np.ndarray:
+    """Mean body rates (rad/s) and specific force (m/s^2) of the samples after
+    ``t_from``: [p, q, r, ax, ay, az]."""
+    from rovpilot.samples import AttitudeSample, ImuSample
+
+    late = [x for x in samples if x.t >= t_from]
+    w = [(x.rollspeed, x.pitchspeed, x.yawspeed) for x in late if isinstance(x, AttitudeSample)]
+    a = [x.accel for x in late if isinstance(x, ImuSample)]
+    return np.concatenate([np.mean(w, axis=0) if w else np.full(3, np.nan),
+                           np.mean(a, axis=0) if a else np.full(3, np.nan)])
+
+
+def bump_test(d: Daemon) -> None:
+    """Pulse each thruster alone, forward then reverse, and compare the sign of the
+    response (the body rate, or the acceleration for a thruster that hardly turns the
+    vehicle) with the one the preset's geometry predicts. The forward-minus-reverse
+    difference cancels whatever the vehicle was doing before."""
+    from rovpilot.vehicle import VehicleModel, t200
+
+    model = VehicleModel(d.params)
+    Minv_B = np.linalg.solve(model.M, model.B)
+    f_fwd, f_rev = t200.thrust_limits(d.step.voltage)
+    force = BUMP_FRACTION * float(min(np.min(f_fwd), np.min(f_rev)))
+    names = d.params.thrusters.names
+    verdicts, wrong = [], []
+    n = len(d.channels)
+    for i, ch in enumerate(d.channels):
+        d.neutral_ticks(SETTLE_S)
+        pwm = [esc.NEUTRAL_US] * n
+        fwd, rev = list(pwm), list(pwm)
+        fwd[i] = int(esc.pwm_command([force], d.step.voltage)[0])
+        rev[i] = int(esc.pwm_command([-force], d.step.voltage)[0])
+        t0 = d.driver.now()
+        up = _pulse(d, fwd, BUMP_S)
+        down = _pulse(d, rev, BUMP_S)
+        r_up = _response(up, t0 + BUMP_S - 0.2)
+        r_down = _response(down, t0 + 2 * BUMP_S - 0.2)
+        change = 0.5 * (r_up - r_down)  # +F then -F: what +F does, drift cancelled
+        expect = Minv_B[:, i] * force  # predicted body accelerations per DOF
+        rate_pred = expect[3:] * BUMP_S
+        j = int(np.argmax(np.abs(rate_pred)))
+        if abs(rate_pred[j]) >= MIN_RATE_CHANGE:
+            measured, predicted, what, floor = change[j], rate_pred[j], "pqr"[j], \
+                MIN_RATE_CHANGE / 2
+        else:
+            j = int(np.argmax(np.abs(expect[:3])))
+            measured, predicted, what, floor = change[3 + j], expect[j], "xyz"[j] + " accel", \
+                MIN_ACCEL_CHANGE / 2
+        name = f"{names[i]} (channel {ch})"
+        # damping, restoring moments and thruster lag make the response far smaller than
+        # the undamped prediction: only its sign is judged, above the sensors' noise
+        if not np.isfinite(measured) or abs(measured) < max(0.05 * abs(predicted), floor):
+            verdicts.append(f"{name} inconclusive ({what} {measured:+.3f})")
+        elif np.sign(measured) == np.sign(predicted):
+            verdicts.append(f"{name} ok ({what} {measured:+.3f})")
+        else:
+            wrong.append(f"{name} pushes the wrong way: {what} {measured:+.3f}, the preset "
+                         f"predicts {predicted:+.3f}")
+    d.neutral_ticks(SETTLE_S)
+    if wrong:
+        raise StartupError("bump test: " + "; ".join(wrong) + " (reversed propeller or ESC "
+                           "wiring: set MOT_n_DIRECTION or negate its direction in the preset)")
+    d.check(f"bump test (+/-{force:.0f} N for {BUMP_S:g} s each): " + ", ".join(verdicts))

@@ -317,3 +317,23 @@ def test_realtime_run_meets_the_jitter_figure(tmp_path: Path) -> None:
     assert result["flown_s"] >= 20.0
     assert loop["jitter_ms"]["p99"] <= 2.0, loop
     assert loop["compute_ms"]["p99"] <= 5.0, loop
+
+
+def test_bump_test_finds_a_reversed_thruster(start_sim, tmp_path: Path) -> None:
+    """firmware_sim flies the real paper-rov; the daemon's copy of the preset has T6 (a
+    heave thruster) the wrong way round, as a reversed propeller would make it."""
+    from importlib import resources
+
+    text = (resources.files("rovpilot.vehicle") / "presets" / "paper-rov.toml").read_text()
+    head, t6 = text.split('name = "T6"', 1)
+    wrong = tmp_path / "paper-rov-t6-reversed.toml"
+    wrong.write_text(head + 'name = "T6"' + t6.replace("direction = [0.0, 0.0, 1.0]",
+                                                         "direction = [0.0, 0.0, -1.0]", 1))
+    sim = start_sim("--lockstep")
+    code, result, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--connect",
+                                   f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep",
+                                   "--configure", "--bump-test", "--vehicle", str(wrong),
+                                   "--log", "none")
+    assert code == 3, err
+    assert "T6 (channel 14) pushes the wrong way" in result["detail"], result["detail"]
+    assert "T5" not in result["detail"]  # only the reversed one is named

@@ -175,6 +175,7 @@ class Daemon:
         self._pending: list[Sample] = []
         self.collect: list[Sample] | None = None  # samples kept for the bump test
         self._next_hb_t = -math.inf
+        self._next_sync = -math.inf
 
     # --- messages ------------------------------------------------------------------------
     def _local_now(self, wall: float) -> float:
@@ -383,9 +384,15 @@ class Daemon:
             tick = self.driver.next_tick()
 
     def _heartbeat(self, t: float) -> None:
-        if self.lockstep and t >= self._next_hb_t:
-            self._next_hb_t = t + 1.0
-            self.link.heartbeat(t, force=True)
+        """Lockstep: our HEARTBEAT every second of vehicle time (the real-time driver sends
+        it on the wall clock). Real time: a TIMESYNC request every second."""
+        if self.lockstep:
+            if t >= self._next_hb_t:
+                self._next_hb_t = t + 1.0
+                self.link.heartbeat(t, force=True)
+        elif t >= self._next_sync:
+            self._next_sync = t + 1.0
+            self.link.send(self.time_base.request(time.monotonic()))
 
     def _safe_stop(self, result: DaemonResult) -> bool:
         """Neutral on every channel until SERVO_OUTPUT_RAW shows it (or the time limit, or

@@ -2,9 +2,12 @@
 
 ``local = boot + offset``. On a real link the offset comes from MAVLink TIMESYNC round
 trips (the companion sends ``tc1 = 0, ts1 = its time in ns``; ArduPilot answers with
-``tc1 = its boot time in ns`` and the same ``ts1``): the round trip with the smallest delay
-wins, and until one arrives the offset is taken from a message's arrival (which includes
-the link delay). In lockstep and in process the time base is the vehicle time itself
+``tc1 = its boot time in ns`` and the same ``ts1``), repeated every second or so: a reply
+whose round trip is within twice the fastest seen sets the offset (the midpoint of the
+round trip), so the estimate follows an autopilot clock that drifts against ours (a SITL
+running slower than real time drifts by seconds per minute); slow replies are ignored.
+Until one arrives the offset is taken from a message's arrival (which includes the link
+delay). In lockstep and in process the time base is the vehicle time itself
 (offset fixed at 0). Callers pass the local time ``now`` (s); no clocks are read here.
 """
 
@@ -54,7 +57,7 @@ class TimeBase:
         if not 0.0 <= rtt < 10.0:
             return False  # not our request (or from before a clock jump)
         self.syncs += 1
-        if rtt > self.best_rtt * 1.5 + 1e-3:
+        if rtt > 2.0 * self.best_rtt + 1e-3:
             return False
         self.best_rtt = min(self.best_rtt, rtt)
         self.offset = 0.5 * (sent + now) - msg.tc1 * 1e-9

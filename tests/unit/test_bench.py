@@ -32,8 +32,13 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
                  "--duration", "3"],
                 ["analyze_s", "analyze_us_per_sample", "samples_per_topic", "messages",
                  "messages_per_s", "analyze_peak_rss_mb", "fly_s", "file_mb"]),
+    "daemon": (["--mission", str(ROOT / "tests" / "data" / "sitl" / "speed_z_0.15.toml"),
+                "--realtime-s", "3"],
+               ["lockstep_period_total_p50_ms", "lockstep_period_total_p99_ms",
+                "lockstep_realtime_factor", "realtime_jitter_p99_ms",
+                "realtime_latency_median_ms", "realtime_periods"]),
 }
-SLOW = {"lockstep", "analyze"}
+SLOW = {"lockstep", "analyze", "daemon"}
 
 
 def test_every_benchmark_has_a_smoke_case() -> None:

@@ -19,7 +19,7 @@ from firmware_sim import streams
 from firmware_sim.autopilot import MAV_SEVERITY_CRITICAL, Autopilot, Send, log_stderr
 from firmware_sim.lockstep import LockstepGate
 from firmware_sim.options import SimOptions
-from firmware_sim.params import ParameterStore, default_specs
+from firmware_sim.params import HIDDEN_NAMES, ParameterStore, default_specs
 from firmware_sim.streams import StreamSchedule
 from firmware_sim.telemetry import Telemetry
 from firmware_sim.vehicle_sim import VehicleSim
@@ -63,7 +63,9 @@ class FirmwareSim:
         world = load_world(options.world)
         self.sim = VehicleSim(vehicle, world, options.seed)
         frame = 2 if vehicle.name.startswith("bluerov2") else 7
-        self.params = ParameterStore(default_specs(frame_config=frame))
+        self.params = ParameterStore(default_specs(frame_config=frame),
+                                     HIDDEN_NAMES[options.param_names])
+        self.params.set("BARO2_GND_PRESS", world.depth.surface_pressure)
         self.params.set("SYSID_THISMAV", options.sysid)
         if world.rangefinder is not None:
             self.params.set("RNGFND1_TYPE", 10)  # MAVLink-type rangefinder (sonar)

@@ -251,7 +251,7 @@ class Autopilot:
         if not self._for_me(msg):
             return
         name = msg.param_id
-        if not self.params.set(name, float(msg.param_value)):
+        if name not in self.params or not self.params.set(name, float(msg.param_value)):
             return  # unknown or non-finite: ArduPilot does not answer
         if name.startswith("SERVO") and name.endswith("_FUNCTION"):
             self._update_servo_functions()

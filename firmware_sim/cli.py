@@ -33,6 +33,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stop after this much simulated time")
     parser.add_argument("--sysid", type=int, default=1, help="SYSID_THISMAV (default 1)")
     parser.add_argument("--quiet", action="store_true", help="no statistics on exit")
+    parser.add_argument("--param-names", choices=("4.7", "4.5", "both"), default="4.7",
+                        help="answer ArduSub 4.7's parameter names (MAV_SYSID, MAV_GCS_SYSID; "
+                             "default, like the ArduSub SITL), 4.5's (SYSID_THISMAV, "
+                             "SYSID_MYGCS) or both")
     parser.add_argument("--truth-log", metavar="DIR", help="record the true state on "
                         "/sim/truth (MCAP, truth_NNNN.mcap in DIR) at every tick, stamped "
                         "with sim time")
@@ -63,7 +67,7 @@ def options_from_args(args: argparse.Namespace) -> SimOptions:
         world=args.world, speedup=args.speedup, lockstep=args.lockstep,
         lockstep_timeout=args.lockstep_timeout, signing_key=key, duration=args.duration,
         sysid=args.sysid, quiet=args.quiet, signing_state=args.signing_state,
-        max_links=args.max_links, truth_log=args.truth_log)
+        max_links=args.max_links, truth_log=args.truth_log, param_names=args.param_names)
 
 
 def run(args: argparse.Namespace) -> int:

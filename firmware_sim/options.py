@@ -25,3 +25,4 @@ class SimOptions:
     sysid: int = 1
     quiet: bool = False
     truth_log: str | None = None  # directory for /sim/truth (MCAP)
+    param_names: str = "4.7"  # which ArduSub's parameter names: "4.7", "4.5" or "both"

@@ -28,8 +28,16 @@ SERVO_FUNCTION_RCIN1 = 51
 #: ArduSub's default SERVO1..8_FUNCTION: Motor1 ... Motor8 (33 ... 40).
 SERVO_FUNCTION_MOTOR1 = 33
 
-#: Alias pairs: both names are listed and read/write the same value.
-ALIASES: dict[str, str] = {"SYSID_MYGCS": "MAV_GCS_SYSID", "MAV_GCS_SYSID": "SYSID_MYGCS"}
+#: Alias pairs: both names read/write the same value (ArduPilot 4.7 renamed them).
+ALIASES: dict[str, str] = {"SYSID_MYGCS": "MAV_GCS_SYSID", "MAV_GCS_SYSID": "SYSID_MYGCS",
+                           "SYSID_THISMAV": "MAV_SYSID", "MAV_SYSID": "SYSID_THISMAV"}
+#: Which names a firmware version answers over MAVLink: ArduSub 4.7 knows only the new
+#: ones (a read of an old name gets no reply), 4.5 only the old ones; "both" answers all.
+HIDDEN_NAMES: dict[str, frozenset[str]] = {
+    "4.7": frozenset({"SYSID_THISMAV", "SYSID_MYGCS"}),
+    "4.5": frozenset({"MAV_SYSID", "MAV_GCS_SYSID"}),
+    "both": frozenset(),
+}
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,7 @@ def default_specs(frame_config: int = 7) -> list[ParamSpec]:
     specs = [
         ParamSpec("FORMAT_VERSION", 1, PARAM_INT16, "EEPROM format (read as is)"),
         ParamSpec("SYSID_THISMAV", 1, PARAM_INT16, "this vehicle's system id (restart)"),
+        ParamSpec("MAV_SYSID", 1, PARAM_INT16, "ArduPilot 4.7 name of SYSID_THISMAV"),
         ParamSpec("SYSID_MYGCS", 255, PARAM_INT16, "GCS system id: overrides accepted from it"),
         ParamSpec("MAV_GCS_SYSID", 255, PARAM_INT16, "ArduPilot 4.7 name of SYSID_MYGCS"),
         ParamSpec("FS_GCS_ENABLE", 2, PARAM_INT8,
@@ -61,9 +70,13 @@ def default_specs(frame_config: int = 7) -> list[ParamSpec]:
         ParamSpec("BATT_MONITOR", 4, PARAM_INT8, "battery monitor (4 analog V and I)"),
         ParamSpec("BATT_CAPACITY", 18000, PARAM_INT32, "battery capacity (mAh)"),
         ParamSpec("RNGFND1_TYPE", 0, PARAM_INT8, "rangefinder type (read only: from world)"),
+        ParamSpec("BARO2_GND_PRESS", 101325.0, PARAM_REAL32,
+                  "ground pressure of the external depth sensor (Pa, from the world)"),
     ]
     for n in range(1, 17):
-        default = SERVO_FUNCTION_MOTOR1 + n - 1 if n <= 8 else 0
+        # sub-6dof defaults: outputs 1-8 Motor1-8, output 9 RCIN9, the rest unused
+        default = SERVO_FUNCTION_MOTOR1 + n - 1 if n <= 8 else (
+            SERVO_FUNCTION_RCIN1 + 8 if n == 9 else 0)
         specs.append(ParamSpec(f"SERVO{n}_FUNCTION", default, PARAM_INT16,
                                f"output {n} function (59-66 = RCIN9-16 passthrough)"))
     return specs
@@ -78,19 +91,22 @@ def coerce(value: float, ptype: int) -> float:
 
 
 class ParameterStore:
-    """Named parameters in a fixed order; aliases share one value."""
+    """Named parameters in a fixed order; aliases share one value. ``hidden`` names exist
+    for the simulator itself but not over MAVLink (``names``, ``name_at``, ``in``): the
+    other firmware version's spelling."""
 
-    def __init__(self, specs: list[ParamSpec]) -> None:
+    def __init__(self, specs: list[ParamSpec], hidden: frozenset[str] = frozenset()) -> None:
         self._specs = {s.name: s for s in specs}
-        self._names = [s.name for s in specs]
+        self._names = [s.name for s in specs if s.name not in hidden]
         self._index = {name: i for i, name in enumerate(self._names)}
         self._values = {s.name: coerce(float(s.default), s.ptype) for s in specs}
+        self._visible = set(self._names)
 
     def __len__(self) -> int:
         return len(self._names)
 
     def __contains__(self, name: object) -> bool:
-        return name in self._specs
+        return name in self._visible
 
     @property
     def names(self) -> list[str]:

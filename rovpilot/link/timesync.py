@@ -2,10 +2,11 @@
 
 ``local = boot + offset``. On a real link the offset comes from MAVLink TIMESYNC round
 trips (the companion sends ``tc1 = 0, ts1 = its time in ns``; ArduPilot answers with
-``tc1 = its boot time in ns`` and the same ``ts1``), repeated every second or so: a reply
-whose round trip is within twice the fastest seen sets the offset (the midpoint of the
-round trip), so the estimate follows an autopilot clock that drifts against ours (a SITL
-running slower than real time drifts by seconds per minute); slow replies are ignored.
+``tc1 = its boot time in ns`` and the same ``ts1``), repeated every second or so: of the
+last ``WINDOW`` replies, the one with the shortest round trip sets the offset (the midpoint
+of its round trip). A slow reply therefore does not spoil the estimate, and the estimate
+still follows an autopilot clock that drifts against ours (a SITL running slower than real
+time drifts by a second a minute).
 Until one arrives the offset is taken from a message's arrival (which includes the link
 delay). In lockstep and in process the time base is the vehicle time itself
 (offset fixed at 0). Callers pass the local time ``now`` (s); no clocks are read here.
@@ -13,10 +14,14 @@ delay). In lockstep and in process the time base is the vehicle time itself
 
 from __future__ import annotations
 
+import collections
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+#: TIMESYNC replies the offset is chosen from (about as many seconds).
+WINDOW = 8
 
 
 @dataclass
@@ -28,6 +33,8 @@ class TimeBase:
     best_rtt: float = math.inf
     source: str = "none"  # "fixed", "arrival" or "timesync"
     syncs: int = 0
+    recent: collections.deque[tuple[float, float]] = field(
+        default_factory=lambda: collections.deque(maxlen=WINDOW))  # (rtt, offset)
 
     @classmethod
     def vehicle_time(cls) -> TimeBase:
@@ -57,9 +64,9 @@ class TimeBase:
         if not 0.0 <= rtt < 10.0:
             return False  # not our request (or from before a clock jump)
         self.syncs += 1
-        if rtt > 2.0 * self.best_rtt + 1e-3:
-            return False
-        self.best_rtt = min(self.best_rtt, rtt)
-        self.offset = 0.5 * (sent + now) - msg.tc1 * 1e-9
+        self.recent.append((rtt, 0.5 * (sent + now) - msg.tc1 * 1e-9))
+        best = min(self.recent)
+        changed = best[1] != self.offset
+        self.best_rtt, self.offset = best
         self.source = "timesync"
-        return True
+        return changed

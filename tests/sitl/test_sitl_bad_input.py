@@ -20,8 +20,8 @@ def _stop(sim) -> str:
 
 
 def _alive(client) -> bool:
-    client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"SYSID_MYGCS", -1))
-    return client.recv_match("PARAM_VALUE", 5.0, lambda m: m.param_id == "SYSID_MYGCS") \
+    client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"MAV_GCS_SYSID", -1))
+    return client.recv_match("PARAM_VALUE", 5.0, lambda m: m.param_id == "MAV_GCS_SYSID") \
         is not None
 
 

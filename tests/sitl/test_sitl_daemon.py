@@ -181,15 +181,40 @@ def test_sim_and_run_agree_on_the_same_mission(tmp_path: Path) -> None:
 
 # --- start-up refusals --------------------------------------------------------------------------
 
-def test_wrong_sysid_is_refused_before_arming(start_sim, tmp_path: Path) -> None:
-    sim = start_sim("--lockstep")
+@pytest.mark.parametrize(("names", "param"), [("4.7", "MAV_GCS_SYSID"),
+                                             ("4.5", "SYSID_MYGCS")])
+def test_wrong_sysid_is_refused_before_arming(start_sim, tmp_path: Path, names: str,
+                                              param: str) -> None:
+    """Both ArduSub generations: 4.7 answers MAV_GCS_SYSID only, 4.5 SYSID_MYGCS only."""
+    sim = start_sim("--lockstep", "--param-names", names)
     code, result, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--connect",
                                    f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep",
                                    "--configure", "--system-id", "254", "--log", str(tmp_path))
     assert code == 3, err
-    assert "obeys overrides from system 255" in result["detail"]
+    assert f"obeys overrides from system 255 ({param})" in result["detail"]
     assert "--set-gcs-sysid" in result["detail"]
     assert not any(c.startswith("arm:") for c in result["startup"])
+
+
+def _world(mission: Path, tmp_path: Path) -> str:
+    """The world ``rovpilot run`` gives its own firmware_sim (DVL, sonar, the tank)."""
+    from rovpilot.cli.run import world_for
+    from rovpilot.mission import load_mission
+
+    path = tmp_path / "world.toml"
+    path.write_text(world_for(load_mission(mission)))
+    return str(path)
+
+
+def test_set_gcs_sysid_makes_the_autopilot_obey_us(start_sim, tmp_path: Path) -> None:
+    mission = DATA / "speed_z_0.15.toml"
+    sim = start_sim("--lockstep", "--param-names", "4.5", "--world", _world(mission, tmp_path))
+    code, result, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--connect",
+                                   f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep",
+                                   "--configure", "--system-id", "254", "--set-gcs-sysid",
+                                   "--log", str(tmp_path))
+    assert code == 0, err
+    assert any("SYSID_MYGCS was 255, set to 254" in c for c in result["startup"])
 
 
 def test_wrong_servo_function_is_refused_before_arming(start_sim, tmp_path: Path) -> None:

@@ -85,8 +85,8 @@ def test_serial_through_a_pty_with_pyserial(start_sim):
 
 
 def _ask(client) -> object:
-    client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"SYSID_MYGCS", -1))
-    return client.recv_match("PARAM_VALUE", 1.5, lambda m: m.param_id == "SYSID_MYGCS")
+    client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"MAV_GCS_SYSID", -1))
+    return client.recv_match("PARAM_VALUE", 1.5, lambda m: m.param_id == "MAV_GCS_SYSID")
 
 
 @pytest.mark.slow
@@ -139,6 +139,5 @@ def test_mavproxy_sees_the_vehicle_and_fetches_parameters(start_sim, tmp_path):
     assert "Detected vehicle 1:1" in out
     assert "MANUAL" in out
     values = dict(line.split()[:2] for line in parm.read_text().splitlines() if line.strip())
-    assert float(values["SYSID_MYGCS"]) == 255
-    assert float(values["MAV_GCS_SYSID"]) == 255
+    assert float(values["MAV_GCS_SYSID"]) == 255 and "SYSID_MYGCS" not in values
     assert len(values) >= 30

@@ -47,10 +47,13 @@ def test_parameter_list_and_set_round_trip(start_sim, connect):
         assert msg is not None, f"parameter list stopped after {len(seen)}"
         count = msg.param_count
         seen[msg.param_id] = msg.param_value
-    for name in ("SYSID_MYGCS", "MAV_GCS_SYSID", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT",
-                 "BARO_SPEC_GRAV", "RC_OVERRIDE_TIME", "SYSID_THISMAV", "SERVO16_FUNCTION"):
+    for name in ("MAV_GCS_SYSID", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "BARO_SPEC_GRAV",
+                 "BARO2_GND_PRESS", "RC_OVERRIDE_TIME", "MAV_SYSID", "SERVO16_FUNCTION"):
         assert name in seen
-    assert seen["SYSID_MYGCS"] == 255 and seen["RC_OVERRIDE_TIME"] == 3.0
+    # ArduSub 4.7's names only, as the real 4.7 SITL answers (--param-names 4.5 for old ones)
+    assert "SYSID_MYGCS" not in seen and "SYSID_THISMAV" not in seen
+    assert seen["MAV_GCS_SYSID"] == 255 and seen["RC_OVERRIDE_TIME"] == 3.0
+    assert seen["SERVO9_FUNCTION"] == 59  # RCIN9, as sub-6dof.parm has it
     assert seen["SERVO1_FUNCTION"] == 33  # Motor1 by default
 
     reply = _set_param(client, "SERVO1_FUNCTION", 59, ptype=4)
@@ -58,9 +61,8 @@ def test_parameter_list_and_set_round_trip(start_sim, connect):
     assert _param(client, "SERVO1_FUNCTION").param_value == 59
     # integer parameters are rounded like AP_Param does
     assert _set_param(client, "SERVO2_FUNCTION", 60.4, ptype=4).param_value == 60
-    # both spellings of the GCS id are one value
     assert _set_param(client, "MAV_GCS_SYSID", 200, ptype=4).param_value == 200
-    assert _param(client, "SYSID_MYGCS").param_value == 200
+    assert _param(client, "MAV_GCS_SYSID").param_value == 200
     # by index
     index = reply.param_index
     client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"", index))
@@ -130,7 +132,7 @@ def test_message_interval_changes_the_measured_rate(start_sim, connect):
     # the legacy REQUEST_DATA_STREAM switches a group (EXTRA2 = VFR_HUD) off; the reply to
     # a later request proves it was handled: nothing after it may be a VFR_HUD
     client.send(mavlink.MAVLink_request_data_stream_message(1, 1, 11, 0, 0))
-    client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"SYSID_MYGCS", -1))
+    client.send(mavlink.MAVLink_param_request_read_message(1, 1, b"MAV_GCS_SYSID", -1))
     assert client.recv_match("PARAM_VALUE", 5.0) is not None
     assert client.recv_match("VFR_HUD", 1.0) is None
 
@@ -165,13 +167,13 @@ def test_several_tcp_clients_are_served(start_sim, connect):
 def test_bad_frames_are_counted_not_fatal(start_sim, connect):
     client = connect(start_sim("--speedup", "4"))
     client.wait_for("HEARTBEAT")
-    good = mavlink.MAVLink_param_request_read_message(1, 1, b"SYSID_MYGCS", -1).pack(client.mav)
+    good = mavlink.MAVLink_param_request_read_message(1, 1, b"MAV_GCS_SYSID", -1).pack(client.mav)
     broken = bytearray(good)
     broken[-1] ^= 0xFF  # CRC
     unknown = bytearray(good)
     unknown[7:10] = (0x3F, 0x42, 0x0F)  # message id 999999
     client.send_bytes(b"\x00garbage\xff" * 5 + bytes(broken) + bytes(unknown) + good)
-    assert client.recv_match("PARAM_VALUE", 5.0, lambda m: m.param_id == "SYSID_MYGCS")
+    assert client.recv_match("PARAM_VALUE", 5.0, lambda m: m.param_id == "MAV_GCS_SYSID")
     status = client.recv_match("SYS_STATUS", 5.0, lambda m: m.errors_comm > 0)
     assert status is not None and status.errors_comm >= 2  # garbage prefix, bad CRC
     assert status.errors_count2 >= 1  # the unknown message id
@@ -217,3 +219,18 @@ def test_rovpilot_sitl_is_the_same_program():
     assert done.returncode == 0, done.stderr
     assert "firmware_sim: ready" in done.stdout
     assert '"sim_time": 1.0' in done.stderr
+
+
+@pytest.mark.parametrize(("names", "answered", "silent"), [
+    ("4.5", ("SYSID_MYGCS", "SYSID_THISMAV"), ("MAV_GCS_SYSID", "MAV_SYSID")),
+    ("4.7", ("MAV_GCS_SYSID", "MAV_SYSID"), ("SYSID_MYGCS", "SYSID_THISMAV")),
+])
+def test_parameter_names_of_each_firmware(start_sim, connect, names, answered, silent):
+    """ArduSub 4.7 renamed SYSID_THISMAV/SYSID_MYGCS; a read of the other version's name
+    gets no answer at all (as on the real autopilots)."""
+    client = connect(start_sim("--param-names", names))
+    for name in answered:
+        assert _param(client, name).param_value in (1, 255)
+    for name in silent:
+        client.send(mavlink.MAVLink_param_request_read_message(1, 1, name.encode(), -1))
+        assert client.recv_match("PARAM_VALUE", 1.0, lambda m, n=name: m.param_id == n) is None

@@ -35,7 +35,16 @@ def test_parameters_aliases_types_and_bad_values():
     assert not p.set("FS_GCS_TIMEOUT", math.nan) and p.get("FS_GCS_TIMEOUT") == 5.0
     assert p.name_at(p.index("SERVO3_FUNCTION")) == "SERVO3_FUNCTION"
     assert p.name_at(len(p)) is None
-    assert [p.get_int(f"SERVO{n}_FUNCTION") for n in (1, 8, 9)] == [33, 40, 0]
+    assert [p.get_int(f"SERVO{n}_FUNCTION") for n in (1, 8, 9, 10)] == [33, 40, 59, 0]
+
+
+def test_hidden_names_are_internal_only():
+    from firmware_sim.params import HIDDEN_NAMES
+
+    p = ParameterStore(default_specs(), HIDDEN_NAMES["4.7"])
+    assert "SYSID_MYGCS" not in p and "MAV_GCS_SYSID" in p and "MAV_SYSID" in p
+    assert "SYSID_MYGCS" not in p.names
+    assert p.set("MAV_SYSID", 7.0) and p.get_int("SYSID_THISMAV") == 7  # one value inside
 
 
 def test_override_values_ignore_release_and_expiry():
@@ -281,7 +290,7 @@ def test_fast_framing_is_byte_identical_to_pymavlink(stamp, angle, seq, pwm):
 
 
 def test_rangefinder_orientation_codes():
-    from firmware_sim.telemetry import sensor_orientation
+    from rovpilot.link.encode import sensor_orientation
 
     assert sensor_orientation((0.0, 1.0, 0.0)) == 2  # YAW_90, starboard
     assert sensor_orientation((0.0, -1.0, 0.0)) == 6  # YAW_270, port

@@ -140,5 +140,14 @@ def test_time_base_takes_the_fastest_round_trip() -> None:
     assert tb.offset == pytest.approx(100.0, abs=1e-6) and tb.source == "timesync"
     slow = mavlink.MAVLink_timesync_message(round(101e9), round(201e9))
     assert not tb.on_reply(slow, now=201.5)  # a slower round trip does not win
+    assert tb.offset == pytest.approx(100.0, abs=1e-6)
+    # the autopilot's clock falls behind ours: once the old fast replies leave the window,
+    # newer ones (at the same fast round trip) carry the new offset
+    for k in range(10):
+        sent = 210.0 + k
+        drifted = mavlink.MAVLink_timesync_message(round((sent + 0.01 - 100.5) * 1e9),
+                                                   round(sent * 1e9))
+        tb.on_reply(drifted, now=sent + 0.02)
+    assert tb.offset == pytest.approx(100.5, abs=1e-6)
     assert not tb.on_reply(mavlink.MAVLink_timesync_message(0, 5), now=202.0)  # a request
     assert TimeBase.vehicle_time().to_local(3.0, now=99.0) == 3.0

@@ -282,3 +282,44 @@ def test_link_to_nothing_fails_clearly() -> None:
         VehicleLink(f"tcp:127.0.0.1:{port}", time.monotonic)
     with pytest.raises(ValueError, match="expected tcp:HOST:PORT"):
         VehicleLink("http://x", time.monotonic)
+
+
+def test_pause_resume_abort_commands_addressed_to_the_daemon() -> None:
+    """MAV_CMD_DO_PAUSE_CONTINUE / MISSION_START / DO_FLIGHTTERMINATION to our component
+    pause, resume and abort, each answered with COMMAND_ACK; others' commands are ignored."""
+    from rovpilot.daemon.runner import Daemon
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    try:
+        link = VehicleLink(f"tcp:127.0.0.1:{srv.getsockname()[1]}", time.monotonic)
+        peer, _ = srv.accept()
+        mission = loads_mission(MISSION)
+        d = Daemon(mission, DaemonSettings(), link, params=load_vehicle("paper-rov"))
+        d.plan = FlightPlan(mission.trajectory(), t0=0.0)
+        gcs = mavlink.MAVLink(None, srcSystem=250, srcComponent=190)
+
+        def command(cmd: int, p1: float, target: tuple[int, int] = (255, 191)) -> None:
+            raw = encode_frame(mavlink.MAVLink_command_long_message(
+                *target, cmd, 0, p1, 0, 0, 0, 0, 0, 0), gcs)
+            (msg,) = mavlink.MAVLink(None).parse_buffer(raw)
+            d._on_message(msg, time.monotonic())
+
+        command(193, 0.0)  # pause
+        assert d.plan.paused_at is not None
+        command(193, 1.0, target=(1, 1))  # not for us: ignored
+        assert d.plan.paused_at is not None
+        command(300, 0.0)  # MAV_CMD_MISSION_START resumes
+        assert d.plan.paused_at is None
+        command(185, 1.0)  # flight termination: abort
+        assert d.stop_request is not None and d.stop_request[1] == "abort"
+        peer.settimeout(2.0)
+        acks = [x for x in mavlink.MAVLink(None).parse_buffer(peer.recv(65536)) or []
+                if x.get_type() == "COMMAND_ACK"]
+        assert [(a.command, a.result, a.target_system) for a in acks] == [
+            (193, 0, 250), (300, 0, 250), (185, 0, 250)]
+        peer.close()
+        link.close()
+    finally:
+        srv.close()

@@ -1,0 +1,101 @@
+"""The daemon over every kind of link firmware_sim serves (UDP, a serial pseudo-terminal
+through pyserial), and pause / resume while flying."""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rovpilot.record import messages as m
+from rovpilot.record.reader import LogReader
+
+pytestmark = pytest.mark.sitl
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "sitl"
+MISSION = DATA / "speed_z_0.15.toml"
+
+
+def _world(tmp_path: Path) -> str:
+    from rovpilot.cli.run import world_for
+    from rovpilot.mission import load_mission
+
+    path = tmp_path / "world.toml"
+    path.write_text(world_for(load_mission(MISSION)))
+    return str(path)
+
+
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("kind", ["udp", "serial"])
+def test_daemon_flies_over_udp_and_serial(start_sim, tmp_path: Path, kind: str) -> None:
+    if kind == "udp":
+        port = _free_udp_port()
+        sim = start_sim("--lockstep", "--world", _world(tmp_path), "--endpoint",
+                        f"udpin:127.0.0.1:{port}")
+        url = f"udpout:127.0.0.1:{port}"
+    else:
+        sim = start_sim("--lockstep", "--world", _world(tmp_path), "--endpoint", "pty")
+        url = f"{sim.pty_path},115200"
+    proc = subprocess.run([sys.executable, "-m", "rovpilot", "run", str(MISSION), "--connect",
+                           url, "--lockstep", "--configure", "--anchor", "config", "--log",
+                           str(tmp_path / "log"), "--json", "--no-progress"],
+                          capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["result"] == "completed" and result["neutral_confirmed"]
+    assert result["telemetry"]["link"]["bad_frames"] == 0
+    (seg,) = [s for s in result["analysis"]["speed_segments"] if s["v_set"] > 0]
+    assert seg["speed_error"] <= 0.05, seg
+
+
+def test_sigusr1_pauses_and_sigusr2_resumes(tmp_path: Path) -> None:
+    """While paused the reference holds still at rest; after resuming the mission carries
+    on and still ends completed (the pause adds to the plan's length)."""
+    proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", str(MISSION), "--log",
+                             str(tmp_path), "--no-progress", "--realtime", "--speedup", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            if "flying sitl-z-0.15" in line:
+                break
+        else:
+            pytest.fail("the daemon never started flying")
+        time.sleep(5.0)  # in the depth run: moving down at 0.15 m/s
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGUSR2)
+        code = proc.wait(120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)
+        for stream in (proc.stdout, proc.stderr):
+            if stream:
+                stream.close()
+    assert code == 0
+    paths = sorted(str(p) for p in tmp_path.glob("run_*.mcap"))
+    reader = LogReader(paths)
+    events = {e.kind: e for _, e in reader.read_messages("/events", m.Event)}
+    pause, resume = events["pause"], events["resume"]
+    assert resume.t - pause.t == pytest.approx(3.0, abs=0.5)
+    refs = [r for _, r in reader.read_messages("/reference/state", m.Reference)]
+    held = [r for r in refs if pause.t + 0.05 < r.t < resume.t - 0.05]
+    assert len(held) > 100
+    assert all(math.isclose(r.eta[2], held[0].eta[2]) for r in held)
+    assert all(abs(v) < 1e-12 for r in held for v in r.eta_dot)
+    after = [r for r in refs if r.t > resume.t + 1.0]
+    assert max(r.eta[2] for r in after) > held[0].eta[2] + 0.1  # moving on down again

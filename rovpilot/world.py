@@ -81,3 +81,30 @@ def named_tank(name: str) -> Tank:
         return tanks[name]()
     except KeyError:
         raise ValueError(f"unknown tank {name!r}; known: {', '.join(tanks)}") from None
+
+
+def hull_extent(eta: ArrayLike, size: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Half-extents (m) along the NED axes of the vehicle's bounding box (L, W, H) rotated
+    to attitude ``eta``: e_i = sum_j |R_ij| h_j."""
+    from rovpilot.vehicle.gnc import Rzyx
+
+    e = np.asarray(eta, dtype=float)
+    A = np.abs(Rzyx(float(e[3]), float(e[4]), float(e[5]))) @ (np.asarray(size) / 2.0)
+    return float(A[0]), float(A[1]), float(A[2])
+
+
+def nearest_face(tank: Tank, eta: ArrayLike, size: tuple[float, float, float],
+                 max_depth: float | None = None) -> tuple[float, str]:
+    """(gap, face): the clearance (m, negative when through it) between the hull at ``eta``
+    and the nearest of the four walls and the floor (or ``max_depth`` when shallower), and
+    that face's name. The surface is not a face: breaking it is allowed."""
+    ex, ey, ez = hull_extent(eta, size)
+    x, y, z = (float(v) for v in np.asarray(eta, dtype=float)[:3])
+    floor = tank.depth if max_depth is None else min(tank.depth, max_depth)
+    gaps = (
+        (x - ex, "x = 0 wall"), (tank.length - x - ex, f"x = {tank.length:g} wall"),
+        (y - ey, "y = 0 wall"), (tank.width - y - ey, f"y = {tank.width:g} wall"),
+        (floor - z - ez, "floor" if max_depth is None or floor == tank.depth
+         else "depth limit"),
+    )
+    return min(gaps)

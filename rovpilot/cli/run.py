@@ -18,30 +18,21 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rovpilot.cli.flight_args import add_flight_arguments, default_log
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the ``run`` sub-command."""
     p = subparsers.add_parser(
         "run", help="the companion daemon: fly a mission over MAVLink (against a built-in "
                     "firmware_sim in lockstep unless --connect is given)")
-    p.add_argument("mission", help="mission file (TOML)")
+    add_flight_arguments(p, seed_help="seed of the built-in firmware_sim's disturbance and "
+                                      "sensor noise",
+                         json_help="print the result as one JSON object")
     p.add_argument("--connect", metavar="URL",
                    help="autopilot connection: tcp:HOST:PORT, udpin:HOST:PORT, "
                         "udpout:HOST:PORT, /dev/DEVICE[,BAUD] (default: start firmware_sim)")
     p.add_argument("--config", metavar="FILE", help="daemon settings ([daemon] table, TOML)")
-    p.add_argument("--controller", default="mdsmac",
-                   help="mdsmac, atsmc, ntsmc, smc or pid (default mdsmac)")
-    p.add_argument("--gains", help="gain preset name or TOML file (default: the vehicle's "
-                                   "own preset if there is one, else 'default')")
-    p.add_argument("--vehicle", help="vehicle preset or file (default: the mission's)")
-    p.add_argument("--seed", type=int, default=0,
-                   help="seed of the built-in firmware_sim's disturbance and sensor noise")
-    p.add_argument("--log", help="log directory or NAME.mcap (default: logs/<mission>-"
-                                 "<controller>-s<seed>-<time>-run/); 'none' to skip recording")
-    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--strict", action="store_true",
-                   help="refuse missions with feasibility warnings")
     p.add_argument("--system-id", type=int, help="our MAVLink system id (default 255)")
     p.add_argument("--component-id", type=int, help="our component id (default 191)")
     p.add_argument("--rate", type=float, help="control rate, Hz (default 50)")
@@ -65,11 +56,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--speedup", type=float, default=1.0,
                    help="built-in firmware_sim's speed-up with --realtime (default 1)")
     p.set_defaults(func=run)
-
-
-def _default_log(mission_name: str, controller: str, seed: int) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path("logs") / f"{mission_name}-{controller}-s{seed}-{stamp}-run"
 
 
 def world_for(mission: Any) -> str:
@@ -127,8 +113,8 @@ def run(args: argparse.Namespace) -> int:
     except (ConfigError, ValueError) as exc:
         print(f"rovpilot run: {exc}", file=sys.stderr)
         return ExitCode.USAGE
-    log = None if args.log == "none" else Path(args.log) if args.log else _default_log(
-        mission.name, args.controller, args.seed)
+    log = None if args.log == "none" else Path(args.log) if args.log else default_log(
+        mission.name, args.controller, args.seed, "-run")
     with contextlib.ExitStack() as stack:
         return _fly(args, mission, params, settings, log, builtin, stack, json)
 

@@ -7,21 +7,16 @@ import sys
 import time
 from pathlib import Path
 
+from rovpilot.cli.flight_args import add_flight_arguments, default_log
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the ``sim`` sub-command."""
     p = subparsers.add_parser(
         "sim", help="fly a mission file in process (plant, sensors, controller, thrusters), "
                     "record it to MCAP and print the deviation summary")
-    p.add_argument("mission", help="mission file (TOML)")
-    p.add_argument("--controller", default="mdsmac",
-                   help="mdsmac, atsmc, ntsmc, smc or pid (default mdsmac)")
-    p.add_argument("--gains", help="gain preset name or TOML file (default: the vehicle's "
-                                   "own preset if there is one, else 'default')")
-    p.add_argument("--vehicle", help="vehicle preset or file (default: the mission's)")
-    p.add_argument("--seed", type=int, default=0, help="seed of disturbance and sensor noise")
-    p.add_argument("--log", help="log directory or NAME.mcap (default: logs/<mission>-"
-                                 "<controller>-s<seed>-<time>/); 'none' to skip recording")
+    add_flight_arguments(p, seed_help="seed of disturbance and sensor noise",
+                         json_help="print the analysis as one JSON object")
     p.add_argument("--disturbance", choices=("none", "gaussian", "paper"), default="gaussian",
                    help="gaussian: 2 N / 0.2 N m sigma held 1 s (default); paper: K*rand")
     p.add_argument("--K", type=float, default=1.0, help="K of the paper's K*rand (default 1)")
@@ -44,16 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--plant-rate", type=float, default=200.0, help="Hz (default 200)")
     p.add_argument("--record-every", type=int, default=1, metavar="N",
                    help="record every N-th control step (long runs)")
-    p.add_argument("--json", action="store_true", help="print the analysis as one JSON object")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--strict", action="store_true",
-                   help="refuse missions with feasibility warnings")
     p.set_defaults(func=run)
-
-
-def _default_log(mission_name: str, controller: str, seed: int) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path("logs") / f"{mission_name}-{controller}-s{seed}-{stamp}"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -97,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"rovpilot sim: {exc}", file=sys.stderr)
         return 2
-    log = None if args.log == "none" else Path(args.log) if args.log else _default_log(
+    log = None if args.log == "none" else Path(args.log) if args.log else default_log(
         mission.name, args.controller, args.seed)
     print(f"flying {mission.name} ({mission.source}) with {args.controller}, vehicle "
           f"{options.vehicle or mission.vehicle}, seed {args.seed}, estimator "

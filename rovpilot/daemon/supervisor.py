@@ -18,8 +18,7 @@ import numpy as np
 
 from rovpilot.daemon.settings import DaemonSettings
 from rovpilot.typedefs import StateEstimate
-from rovpilot.vehicle.gnc import Rzyx
-from rovpilot.world import Tank
+from rovpilot.world import Tank, nearest_face
 
 
 @dataclass(frozen=True)
@@ -38,7 +37,7 @@ class Supervisor:
                  hull: tuple[float, float, float]) -> None:
         self.s = settings
         self.tank = tank
-        self.hull = np.asarray(hull, dtype=float) / 2.0
+        self.hull_size = (float(hull[0]), float(hull[1]), float(hull[2]))
         self.last: dict[str, float] = {}
         self.saturated_since: float | None = None
         self._sent: collections.deque[tuple[float, tuple[int, ...]]] = collections.deque()
@@ -118,18 +117,12 @@ class Supervisor:
         return None
 
     def wall_breach(self, eta: np.ndarray) -> str | None:
-        """Which tank limit the hull at ``eta`` crosses (walls, floor, max depth), or None."""
-        ext = np.abs(Rzyx(float(eta[3]), float(eta[4]), float(eta[5]))) @ self.hull
+        """Which tank limit the hull at ``eta`` comes within ``wall_margin`` of (walls,
+        floor, ``max_depth``), or None."""
+        gap, face = nearest_face(self.tank, eta, self.hull_size, self.s.max_depth)
         m = self.s.wall_margin
-        x, y, z = float(eta[0]), float(eta[1]), float(eta[2])
-        tank = self.tank
-        max_depth = tank.depth if self.s.max_depth is None else min(tank.depth,
-                                                                      self.s.max_depth)
-        gaps = ((x - ext[0], "x = 0 wall"), (tank.length - x - ext[0], "far x wall"),
-                (y - ext[1], "y = 0 wall"), (tank.width - y - ext[1], "far y wall"),
-                (max_depth - z - ext[2], "depth limit"))
-        gap, face = min(gaps)
         if gap > m:
             return None
+        x, y, z = (float(v) for v in eta[:3])
         return (f"the hull is {max(gap, 0.0):.2f} m from the {face} (margin {m:g} m) at "
                 f"x {x:.2f}, y {y:.2f}, z {z:.2f} m")

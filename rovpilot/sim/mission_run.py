@@ -23,8 +23,7 @@ from rovpilot.record import topics as tp
 from rovpilot.sim.closed_loop import ClosedLoop, RunResult, StepRecord
 from rovpilot.sim.sensor_suite import SensorSetup, SensorSuite
 from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
-from rovpilot.vehicle.gnc import Rzyx
-from rovpilot.world import Tank
+from rovpilot.world import Tank, nearest_face
 
 
 class CollisionError(RuntimeError):
@@ -67,26 +66,13 @@ class FlightResult:
     duration: float
 
 
-def hull_extent(eta: np.ndarray, size: tuple[float, float, float]) -> tuple[float, float, float]:
-    """Half-extents (m) along the NED axes of the vehicle's bounding box (L, W, H) rotated
-    to attitude ``eta``: e_i = sum_j |R_ij| h_j."""
-    A = np.abs(Rzyx(float(eta[3]), float(eta[4]), float(eta[5]))) @ (np.asarray(size) / 2.0)
-    return float(A[0]), float(A[1]), float(A[2])
-
-
 def wall_contact(tank: Tank, eta: np.ndarray, size: tuple[float, float, float]) -> str | None:
     """Which face the hull touches (the four walls and the floor), or None if clear.
     Breaking the surface is not a collision."""
-    ex, ey, ez = hull_extent(eta, size)
-    x, y, z = float(eta[0]), float(eta[1]), float(eta[2])
-    gaps = (
-        (x - ex, "x = 0 wall"), (tank.length - x - ex, f"x = {tank.length:g} wall"),
-        (y - ey, "y = 0 wall"), (tank.width - y - ey, f"y = {tank.width:g} wall"),
-        (tank.depth - z - ez, "floor"),
-    )
-    gap, face = min(gaps)
+    gap, face = nearest_face(tank, eta, size)
     if gap > 0.0:
         return None
+    x, y, z = (float(v) for v in eta[:3])
     return f"hull at the {face} (centre at x {x:.2f}, y {y:.2f}, z {z:.2f} m)"
 
 

@@ -182,13 +182,18 @@ def test_supervisor_flies_on_when_all_is_well() -> None:
     ({"valid": False}, "estimator", "invalid"),
     ({"sigma": 3.0}, "estimator", "position uncertainty 3.00 m"),
     ({"eta": (0.2, 5, 2, 0, 0, 0)}, "limit", "x = 0 wall"),
-    ({"eta": (5, 5, 14.4, 0, 0, 0)}, "limit", "depth limit"),
+    ({"eta": (5, 5, 14.4, 0, 0, 0)}, "limit", "from the floor"),
 ])
 def test_each_failsafe_says_what_it_saw(change: dict, kind: str, words: str) -> None:
     fs = _sup().check(change.get("t", 10.1), _est(*change.get("eta", GOOD),
                                                   valid=change.get("valid", True)),
                       change.get("sigma", 0.1), False, change.get("hb", 0.5))
     assert fs is not None and fs.kind == kind and words in fs.detail, fs
+
+
+def test_max_depth_is_a_limit_of_its_own() -> None:
+    fs = _sup(max_depth=4.0).check(10.1, _est(5, 5, 3.9, 0, 0, 0), 0.1, False, 0.5)
+    assert fs is not None and fs.kind == "limit" and "depth limit" in fs.detail
 
 
 def test_sustained_saturation_and_outputs_that_do_not_follow() -> None:

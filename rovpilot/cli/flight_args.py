@@ -1,0 +1,32 @@
+"""The options ``rovpilot sim`` and ``rovpilot run`` share, with the same meaning: which
+mission, controller, gains, vehicle and seed, where the log goes, how results print."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+
+def add_flight_arguments(p: argparse.ArgumentParser, *, seed_help: str,
+                         json_help: str) -> None:
+    """The mission positional and the shared options."""
+    p.add_argument("mission", help="mission file (TOML)")
+    p.add_argument("--controller", default="mdsmac",
+                   help="mdsmac, atsmc, ntsmc, smc or pid (default mdsmac)")
+    p.add_argument("--gains", help="gain preset name or TOML file (default: the vehicle's "
+                                   "own preset if there is one, else 'default')")
+    p.add_argument("--vehicle", help="vehicle preset or file (default: the mission's)")
+    p.add_argument("--seed", type=int, default=0, help=seed_help)
+    p.add_argument("--log", help="log directory or NAME.mcap (default: logs/<mission>-"
+                                 "<controller>-s<seed>-<time>[-run]/); 'none' to skip recording")
+    p.add_argument("--json", action="store_true", help=json_help)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse missions with feasibility warnings")
+
+
+def default_log(mission_name: str, controller: str, seed: int, suffix: str = "") -> Path:
+    """``logs/<mission>-<controller>-s<seed>-<time><suffix>``."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path("logs") / f"{mission_name}-{controller}-s{seed}-{stamp}{suffix}"

@@ -362,3 +362,17 @@ def test_bump_test_finds_a_reversed_thruster(start_sim, tmp_path: Path) -> None:
     assert code == 3, err
     assert "T6 (channel 14) pushes the wrong way" in result["detail"], result["detail"]
     assert "T5" not in result["detail"]  # only the reversed one is named
+
+
+def test_lockstep_runs_are_deterministic_for_a_seed(tmp_path: Path) -> None:
+    """Two lockstep flights with the same seed send the same PWM, period for period."""
+    pwm = []
+    for k in range(2):
+        code, result, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--seed", "5",
+                                       "--log", str(tmp_path / str(k)))
+        assert code == 0, err
+        commands = LogReader(sorted(str(p) for p in (tmp_path / str(k)).glob("run_*.mcap"))
+                             ).read_topics(["/thrusters/command"])["/thrusters/command"]
+        pwm.append(commands["pwm"])
+    assert pwm[0].shape == pwm[1].shape and pwm[0].shape[0] > 1000
+    assert (pwm[0] == pwm[1]).all()

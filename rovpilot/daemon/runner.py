@@ -154,7 +154,8 @@ class Daemon:
         self.feed: NavigatorFeed | None = None
         self.controller = make_controller(controller, VehicleModel(params), gains)
         self.step = ControlStep(self.controller, mission.trajectory(),
-                                allocator=Allocator.from_params(params), params=params)
+                                allocator=Allocator.from_params(params), params=params,
+                                allocator_at=lambda v: Allocator.from_params(params, v))
         self.channels = self.step.channels
         #: SERVO_OUTPUT_RAW index (0-based) of each thruster: output n = channel - 8
         self.outputs = [ch - 9 for ch in self.channels]

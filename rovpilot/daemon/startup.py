@@ -216,7 +216,9 @@ def measure(d: Daemon) -> None:
     d.rate_counts = {}
     d._servo_after = first.t + 0.1
     d._neutral_seen = False
+    d.collect = []
     last = d.neutral_ticks(s.measure_s)
+    window, d.collect = d.collect, None
     span = max(last.t - first.t, 1e-9)
     counts, d.rate_counts = d.rate_counts, None
     rates = {k: v / span for k, v in counts.items()}
@@ -242,6 +244,30 @@ def measure(d: Daemon) -> None:
                            "follow our overrides (GCS sysid or SERVOn_FUNCTION?)")
     d.check(f"outputs follow the overrides: SERVO_OUTPUT_RAW reads {esc.NEUTRAL_US} us on "
             f"outputs {d.outputs[0] + 1}..{d.outputs[-1] + 1}")
+    depth_noise(d, window)
+
+
+def depth_noise(d: Daemon, window: list) -> None:
+    """The depth sensor's noise, measured while the thrusters were neutral (a slow rise or
+    sink removed with a straight-line fit): the navigator trusts it no more than that."""
+    from dataclasses import replace
+
+    from rovpilot.estimation import Navigator
+    from rovpilot.samples import DepthSample
+
+    samples = [x for x in window if isinstance(x, DepthSample)]
+    if len(samples) < 5:
+        return
+    t = np.array([x.t for x in samples])
+    z = np.array([x.depth for x in samples])
+    fit = np.polyval(np.polyfit(t - t[0], z, 1), t - t[0])
+    noise = float(np.std(z - fit))
+    cfg = d.navigator.config
+    sigma = max(cfg.depth_sigma, 1.5 * noise)
+    if sigma > cfg.depth_sigma:
+        d.navigator = Navigator(replace(cfg, depth_sigma=sigma), tank=d.mission.tank)
+    d.check(f"depth noise: {noise * 100:.1f} cm RMS at rest; the navigator assumes "
+            f"{sigma * 100:.1f} cm")
 
 
 #: Bump test: thrust of the pulse (fraction of the forward limit), its length and the pause

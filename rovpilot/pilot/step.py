@@ -10,6 +10,7 @@ vehicle time and the estimate as arguments: no clocks, no I/O.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -60,12 +61,19 @@ class ControlStep:
     ``allocator``: ``rovpilot.vehicle.allocation.Allocator`` (None: ideal actuation, tau
     out). ``params``: the vehicle whose thrusters, channel map and supply limit apply
     (required with an allocator). ``voltage`` (V) is the supply the PWM is computed for;
-    the daemon updates it from the battery telemetry.
+    the daemon updates it from the battery telemetry. ``allocator_at(volts)`` builds an
+    allocator with the thrust limits at another supply voltage: given, the allocator is
+    rebuilt when the voltage has moved by more than ``REALLOCATE_V`` (a few times a dive:
+    a 3S pack at 12.6 V gives ~30 % less thrust than the nominal 16 V).
     """
+
+    #: Supply change (V) that rebuilds the allocator's limits.
+    REALLOCATE_V = 0.3
 
     def __init__(self, controller: Controller, trajectory: Trajectory, *,
                  allocator: Any | None = None, params: VehicleParams | None = None,
-                 voltage: float | None = None, supply_limit: bool = True) -> None:
+                 voltage: float | None = None, supply_limit: bool = True,
+                 allocator_at: Callable[[float], Any] | None = None) -> None:
         if allocator is not None and params is None:
             raise ValueError("ControlStep: an allocator needs the vehicle's params")
         self.controller = controller
@@ -74,10 +82,27 @@ class ControlStep:
         self.params = params
         th = params.thrusters if params is not None else None
         self.channels: tuple[int, ...] = tuple(th.channels) if th is not None else ()
-        self.voltage = float(voltage if voltage is not None else
-                             (th.voltage if th is not None else 16.0))
+        self.allocator_at = allocator_at
+        self.reallocations = 0
+        self._voltage = float(voltage if voltage is not None else
+                              (th.voltage if th is not None else 16.0))
+        self._allocator_voltage = th.voltage if th is not None else self._voltage
         self.supply_limit_a = (float(th.supply_current_limit)
                                if th is not None and supply_limit else None)
+
+    @property
+    def voltage(self) -> float:
+        """Supply voltage (V) the thrust limits and PWM are computed for."""
+        return self._voltage
+
+    @voltage.setter
+    def voltage(self, volts: float) -> None:
+        self._voltage = float(volts)
+        if self.allocator_at is not None and \
+                abs(volts - self._allocator_voltage) > self.REALLOCATE_V:
+            self.allocator = self.allocator_at(float(volts))
+            self._allocator_voltage = float(volts)
+            self.reallocations += 1
 
     def __call__(self, t: float, estimate: StateEstimate) -> StepOutput:
         """Run the chain at vehicle time ``t`` (s) on ``estimate``."""

@@ -368,7 +368,7 @@ def test_lockstep_runs_are_deterministic_for_a_seed(tmp_path: Path) -> None:
     """Two lockstep flights with the same seed send the same PWM, period for period."""
     pwm = []
     for k in range(2):
-        code, result, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--seed", "5",
+        code, _, err = run_daemon(str(DATA / "speed_z_0.15.toml"), "--seed", "5",
                                        "--log", str(tmp_path / str(k)))
         assert code == 0, err
         commands = LogReader(sorted(str(p) for p in (tmp_path / str(k)).glob("run_*.mcap"))

@@ -88,8 +88,11 @@ def test_daemon_starts_up_and_flies_on_ardusub_sitl(ardusub: int, tmp_path: Path
         'vehicle = "paper-rov"', 'vehicle = "bluerov2-heavy"').replace(
         "to = [15.0, 3.0]", "to = [8.0, 3.0]").replace("speed = 0.50", "speed = 0.30"))
     config = tmp_path / "daemon.toml"
-    # ArduSub's EKF has a horizontal position ~40 s after boot: wait for it, as on a dive
-    config.write_text("[daemon]\nposition_wait_s = 90.0\n")
+    # ArduSub's EKF has a horizontal position ~40 s after boot: wait for it, as on a dive.
+    # ArduSub SITL's depth sensor is noisy (~13 cm RMS at rest, measured by the daemon): the
+    # heave thrusters then chatter near their limits, so the sustained-saturation failsafe
+    # gets the length of the run; everything else keeps its vehicle limits.
+    config.write_text("[daemon]\nposition_wait_s = 90.0\nsaturation_limit_s = 60.0\n")
     proc = subprocess.run([sys.executable, "-m", "rovpilot", "run", str(mission), "--connect",
                            f"tcp:127.0.0.1:{ardusub}", "--configure", "--config", str(config),
                            "--log", str(tmp_path), "--json", "--no-progress"],
@@ -101,6 +104,7 @@ def test_daemon_starts_up_and_flies_on_ardusub_sitl(ardusub: int, tmp_path: Path
     assert "BARO2_GND_PRESS" in checks
     assert "outputs follow the overrides: SERVO_OUTPUT_RAW reads 1500" in checks
     assert "position: LOCAL_POSITION_NED after" in checks
+    assert "depth noise:" in checks
     assert proc.returncode == 0, proc.stderr
     assert result["neutral_confirmed"]
     a = result["analysis"]

@@ -74,6 +74,8 @@ class StreamSchedule:
     available: frozenset[int]
     intervals: dict[int, float | None] = field(default_factory=dict)
     due: dict[int, float] = field(default_factory=dict)
+    #: no message is due before this sim time (s): most ticks of most links skip at once
+    next_due: float = field(default=0.0, repr=False)
 
     def __post_init__(self) -> None:
         for msg_id in self.available:
@@ -95,6 +97,7 @@ class StreamSchedule:
             return False
         self.intervals[msg_id] = interval if interval and interval > 0.0 else None
         self.due[msg_id] = now
+        self.next_due = min(self.next_due, now)
         return True
 
     def interval(self, msg_id: int) -> float | None:
@@ -104,13 +107,19 @@ class StreamSchedule:
     def due_messages(self, now: float, tick: float) -> list[int]:
         """Message ids due at sim time ``now``; advances their due times. ``tick`` is the
         loop period: a message that fell more than a tick behind is re-phased."""
-        out = []
         limit = now + 1e-9
+        if self.next_due > limit:
+            return []
+        out = []
         dues = self.due
+        upcoming = float("inf")
         for msg_id, interval in self.intervals.items():
-            if interval is None or dues[msg_id] > limit:
+            if interval is None:
                 continue
-            out.append(msg_id)
-            due = dues[msg_id] + interval
-            dues[msg_id] = now + interval if due < now - tick else due
+            if dues[msg_id] <= limit:
+                out.append(msg_id)
+                due = dues[msg_id] + interval
+                dues[msg_id] = now + interval if due < now - tick else due
+            upcoming = min(upcoming, dues[msg_id])
+        self.next_due = upcoming
         return out

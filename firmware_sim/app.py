@@ -45,6 +45,7 @@ class RunStats:
     unhandled_messages: int = 0
     rejected_messages: int = 0  # handler failed: dropped and logged
     links_refused: int = 0  # over --max-links
+    telemetry_errors: int = 0  # telemetry messages that could not be encoded (skipped)
     lockstep_timeouts: int = 0
     realtime_rebases: int = 0
     collisions: int = 0
@@ -166,7 +167,13 @@ class FirmwareSim:
             for msg_id in link.state.due_messages(t, tick):
                 if lockstep and msg_id == streams.SYSTEM_TIME:
                     continue  # the marker below carries it every tick
-                link.send(get(msg_id))
+                try:
+                    link.send(get(msg_id))
+                except Exception as exc:  # a value out of its field's range: skip it
+                    self.stats.telemetry_errors += 1
+                    if self.stats.telemetry_errors <= 10:
+                        log_stderr(f"telemetry message {msg_id} not sent: "
+                                   f"{type(exc).__name__}: {exc}")
         if lockstep:
             self.hub.broadcast(self.telemetry.get(streams.SYSTEM_TIME))
             self.gate.marker_sent(self.autopilot.counters.overrides_accepted)

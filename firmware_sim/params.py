@@ -3,7 +3,9 @@ parameter protocol (PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET -> PARAM
 
 Values are kept as floats (MAVLink carries every parameter in a float field) with an
 ArduPilot type; integer parameters are rounded and clipped to their type on set, like
-ArduPilot's AP_Param. Names up to 16 characters.
+ArduPilot's AP_Param. Float parameters with a ``bounds`` are clipped to it (ArduPilot
+documents these ranges; firmware_sim enforces them so that no value a peer can set puts
+telemetry fields out of their MAVLink range). Names up to 16 characters.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ class ParamSpec:
     default: float
     ptype: int
     description: str
+    bounds: tuple[float, float] | None = None  # clip on set (float parameters)
 
 
 def default_specs(frame_config: int = 7) -> list[ParamSpec]:
@@ -51,13 +54,17 @@ def default_specs(frame_config: int = 7) -> list[ParamSpec]:
         ParamSpec("MAV_GCS_SYSID", 255, PARAM_INT16, "ArduPilot 4.7 name of SYSID_MYGCS"),
         ParamSpec("FS_GCS_ENABLE", 2, PARAM_INT8,
                   "GCS failsafe: 0 off, 1 warn, 2 disarm, 3 depth hold, 4 surface"),
-        ParamSpec("FS_GCS_TIMEOUT", 5.0, PARAM_REAL32, "GCS failsafe timeout (s)"),
+        ParamSpec("FS_GCS_TIMEOUT", 5.0, PARAM_REAL32, "GCS failsafe timeout (s, 0.1..120)",
+                  (0.1, 120.0)),
         ParamSpec("RC_OVERRIDE_TIME", 3.0, PARAM_REAL32,
-                  "override timeout (s); 0 disables overrides, -1 never times out"),
-        ParamSpec("BARO_SPEC_GRAV", 1.0, PARAM_REAL32, "fluid specific gravity for depth"),
+                  "override timeout (s, -1..120); 0 disables overrides, -1 never times out",
+                  (-1.0, 120.0)),
+        ParamSpec("BARO_SPEC_GRAV", 1.0, PARAM_REAL32,
+                  "fluid specific gravity for depth (0.5..2)", (0.5, 2.0)),
         ParamSpec("FRAME_CONFIG", frame_config, PARAM_INT8, "frame (7 custom, 2 vectored 6DOF)"),
         ParamSpec("ARMING_CHECK", 0, PARAM_INT32, "arming checks (none modelled)"),
-        ParamSpec("SURFACE_DEPTH", -10.0, PARAM_REAL32, "depth (cm) counted as surfaced"),
+        ParamSpec("SURFACE_DEPTH", -10.0, PARAM_REAL32,
+                  "depth (cm, -100..0) counted as surfaced", (-100.0, 0.0)),
         ParamSpec("BATT_MONITOR", 4, PARAM_INT8, "battery monitor (4 analog V and I)"),
         ParamSpec("BATT_CAPACITY", 18000, PARAM_INT32, "battery capacity (mAh)"),
         ParamSpec("RNGFND1_TYPE", 0, PARAM_INT8, "rangefinder type (read only: from world)"),
@@ -69,11 +76,14 @@ def default_specs(frame_config: int = 7) -> list[ParamSpec]:
     return specs
 
 
-def coerce(value: float, ptype: int) -> float:
-    """A value as the parameter type stores it: integers rounded and clipped."""
+def coerce(value: float, ptype: int, bounds: tuple[float, float] | None = None) -> float:
+    """A value as the parameter type stores it: integers rounded and clipped to the type,
+    floats clipped to ``bounds`` when given."""
     if ptype in _INT_LIMITS:
         lo, hi = _INT_LIMITS[ptype]
         return float(min(max(round(value), lo), hi))
+    if bounds is not None:
+        return float(min(max(value, bounds[0]), bounds[1]))
     return float(value)
 
 
@@ -84,7 +94,7 @@ class ParameterStore:
         self._specs = {s.name: s for s in specs}
         self._names = [s.name for s in specs]
         self._index = {name: i for i, name in enumerate(self._names)}
-        self._values = {s.name: coerce(float(s.default), s.ptype) for s in specs}
+        self._values = {s.name: coerce(float(s.default), s.ptype, s.bounds) for s in specs}
 
     def __len__(self) -> int:
         return len(self._names)
@@ -122,9 +132,11 @@ class ParameterStore:
         ArduPilot, which does not answer such a PARAM_SET)."""
         if name not in self._specs or not math.isfinite(value):
             return False
-        stored = coerce(value, self._specs[name].ptype)
+        spec = self._specs[name]
+        stored = coerce(value, spec.ptype, spec.bounds)
         self._values[name] = stored
         alias = ALIASES.get(name)
         if alias in self._values:
-            self._values[alias] = coerce(stored, self._specs[alias].ptype)
+            self._values[alias] = coerce(stored, self._specs[alias].ptype,
+                                         self._specs[alias].bounds)
         return True

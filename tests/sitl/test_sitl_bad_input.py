@@ -92,3 +92,30 @@ def test_connections_over_the_cap_are_refused_with_a_log_line(start_sim, connect
     assert _alive(first) and _alive(second)
     err = _stop(sim)
     assert "refused" in err and "--max-links" in err
+
+
+def test_random_frames_over_tcp_from_any_system_id(start_sim):
+    import random
+
+    from firmware_sim.client import MavClient
+    from firmware_sim.fuzz import encode, random_message
+
+    sim = start_sim("--speedup", "20")
+    client = MavClient(sim.tcp_port)
+    rng = random.Random(0)  # this seed once set BARO_SPEC_GRAV = 1e-45 and killed telemetry
+    try:
+        sent = 0
+        while sent < 16500:
+            frame = encode(random_message(rng), rng.randrange(1, 256), rng.randrange(256))
+            if frame is None:
+                continue
+            if rng.random() < 0.05:
+                frame = frame[: rng.randrange(len(frame))] + bytes(
+                    rng.randrange(256) for _ in range(rng.randrange(64)))
+            client.send_bytes(frame)
+            sent += 1
+        assert _alive(client)
+    finally:
+        client.close()
+    stats = json.loads(_stop(sim).strip().splitlines()[-1])["firmware_sim"]
+    assert stats["rejected_messages"] == 0 and stats["telemetry_errors"] == 0

@@ -155,3 +155,15 @@ def test_accept_failure_pauses_the_listener_instead_of_exiting(monkeypatch):
     hub.poll(0.0)
     assert hub._accept_paused_until is None and len(hub.selector.get_map()) == 1
     hub.close()
+
+
+def test_float_parameters_are_clipped_to_their_documented_range():
+    h = Harness()
+    frame = encode(mavlink.MAVLink_param_set_message(1, 1, b"BARO_SPEC_GRAV", 1e-45, 9), 77, 1)
+    assert frame is not None
+    for msg in h.decoder.parse_buffer(frame):
+        h.app.autopilot.handle(msg, 0.0, h._reply, h.schedule)
+    assert h.app.params.get("BARO_SPEC_GRAV") == 0.5
+    for _ in range(60):  # depth telemetry stays encodable
+        h.feed(b"")
+    assert (h.counts.crashes, h.counts.rejected) == (0, 0)

@@ -6,8 +6,8 @@ expanded), so ``load_mission`` finishes in bounded time and memory for any input
 ``MAX_FILE_BYTES`` of text, ``MAX_REPEAT_DEPTH`` nested repeats, ``MAX_BUILT_LEAVES``
 segments built (nested repeats build their body up to three times per level),
 ``MAX_CHECKED_POSES`` poses checked against the tank (arcs and turns sample at most one
-revolution), ``MAX_WALL_LEVELS`` depth levels per wall run. On this project's 2-core test
-machine the worst file found takes about 3 s.
+revolution), ``MAX_WALL_LEVELS`` depth levels per wall run. The slowest files found take
+about 1.4 s on a 2-core machine.
 """
 
 from __future__ import annotations

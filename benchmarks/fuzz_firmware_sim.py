@@ -65,7 +65,8 @@ def over_tcp(frames: int, seed: int, batch: int = 500) -> dict[str, object]:
     for line in err.splitlines():
         if line.startswith('{"firmware_sim"'):
             stats = json.loads(line)["firmware_sim"]
-    return {"mode": "tcp", "tried": tried, "tracebacks": int(stats.get("rejected_messages", 0)),
+    tracebacks = int(stats.get("rejected_messages", 0)) + int(stats.get("telemetry_errors", 0))
+    return {"mode": "tcp", "tried": tried, "tracebacks": tracebacks,
             "hangs": hangs, "deaths": deaths + (0 if stats else 1),
             "bad_frames": stats.get("bad_frames"), "first_error": ""}
 

@@ -87,8 +87,10 @@ def test_reproducer_fails_cleanly_and_fast(name):
 def test_bom_and_rounding_are_accepted():
     ok = loads_mission("\ufeff" + seg(LINE.format(speed=0.5, extra="")), "f.toml")
     assert ok.trajectory().duration > 0
-    rounded = loads_mission(seg(LINE.format(speed='"100.00000000000001 cm/s"', extra="")))
-    assert rounded.segments[0].speed == 1.0
+    for speed in ('"100.00000000000001 cm/s"', "1.00000000000000001", "1.0000000000000002",
+                  '"1.00000000000000001 m/s"'):
+        rounded = loads_mission(seg(LINE.format(speed=speed, extra="")))
+        assert rounded.segments[0].speed == 1.0
     with pytest.raises(MissionError, match=r"1\.01 m/s is out of range"):
         loads_mission(seg(LINE.format(speed="1.01", extra="")))
     with pytest.raises(MissionError, match=r"1\.00000001 m/s is out of range"):

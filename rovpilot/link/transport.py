@@ -412,7 +412,9 @@ class Hub:
             return
         except OSError as exc:  # EMFILE, ENFILE, ENOBUFS, ENOMEM: rest, then try again
             self.accept_errors += 1
-            self.log(f"accept failed: {exc}; not accepting for {ACCEPT_PAUSE_S:g} s")
+            if self.accept_errors == 1 or self.accept_errors % 60 == 0:
+                self.log(f"accept failed: {exc}; not accepting for {ACCEPT_PAUSE_S:g} s "
+                         f"({self.accept_errors} failures so far)")
             self._pause_accept()
             return
         name = f"tcp:{addr[0]}:{addr[1]}"

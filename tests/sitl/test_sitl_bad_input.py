@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 
@@ -119,3 +120,41 @@ def test_random_frames_over_tcp_from_any_system_id(start_sim):
         client.close()
     stats = json.loads(_stop(sim).strip().splitlines()[-1])["firmware_sim"]
     assert stats["rejected_messages"] == 0 and stats["telemetry_errors"] == 0
+
+
+def test_running_out_of_descriptors_does_not_kill_it():
+    import resource
+    import socket
+    import subprocess
+    import sys
+
+    def low_limit() -> None:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (32, 32))
+
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_sim", "--endpoint",
+                             "tcpin:127.0.0.1:0", "--max-links", "1000", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=low_limit)
+    socks: list[socket.socket] = []
+    try:
+        assert proc.stdout is not None
+        port = int(proc.stdout.readline().strip().rsplit(":", 1)[1])
+        assert "ready" in proc.stdout.readline()
+        for _ in range(40):
+            with contextlib.suppress(OSError):
+                socks.append(socket.create_connection(("127.0.0.1", port), timeout=0.3))
+        time.sleep(1.5)
+        assert proc.poll() is None
+        for s in socks:
+            s.close()
+        socks = []
+        time.sleep(1.5)  # the listener rests a second, then serves again
+        with socket.create_connection(("127.0.0.1", port), timeout=3) as s:
+            s.settimeout(3)
+            assert s.recv(4096)
+    finally:
+        for s in socks:
+            s.close()
+        proc.terminate()
+        _out, err = proc.communicate(timeout=10)
+    assert "Too many open files" in err and "Traceback" not in err

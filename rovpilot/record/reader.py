@@ -64,6 +64,13 @@ def check_magic(path: Path) -> None:
         raise LogReadError(f"{path}: {what}")
 
 
+def _is_empty(path: Path) -> bool:
+    try:
+        return path.stat().st_size == 0
+    except OSError:
+        return False
+
+
 def _damaged(path: Path, exc: BaseException) -> LogReadError:
     text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
     return LogReadError(f"{path}: damaged log ({text[:200]}); see `rovpilot log check`")
@@ -355,11 +362,13 @@ class LogReader:
         self.validate_crcs = validate_crcs
         self.reports: list[FileReport] = []
         self._summaries: dict[Path, Any] = {}
-        for path in expand_run(paths):
+        found = expand_run(paths)
+        readable = [p for p in found if not _is_empty(p)]  # a part cut before any byte
+        for path in readable or found[:1]:
             check_magic(path)
         # files from parallel producers (daemon, firmware_sim truth) interleave in time, so
         # a one-pass consumer only ever buffers about one file's worth of a topic
-        self.paths = sorted(expand_run(paths), key=self._start_time)
+        self.paths = sorted(readable, key=self._start_time)
 
     def summary(self, path: Path) -> Any:
         """The mcap Summary of ``path`` (None for a file without one), read once."""

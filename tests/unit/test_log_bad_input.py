@@ -120,3 +120,13 @@ def test_empty_and_random_files(tmp_path, capsys, content):
 def test_good_file_still_passes_everything(good, capsys):
     check, info, analyze, _text = _tools(good, capsys)
     assert (check, info, analyze) == (0, 0, 0)
+
+
+def test_an_empty_part_beside_a_good_one_is_skipped(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    sample_log(run / "run_0000.mcap")
+    (run / "run_0001.mcap").write_bytes(b"")  # cut before its first byte
+    reader = LogReader([run])
+    assert [p.name for p in reader.paths] == ["run_0000.mcap"]
+    assert analyze_run([run])[0]["samples"] > 0

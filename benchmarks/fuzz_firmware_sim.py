@@ -39,7 +39,7 @@ def over_tcp(frames: int, seed: int, batch: int = 500) -> dict[str, object]:
     tried = hangs = deaths = 0
     client = MavClient(sim.tcp_port)
     try:
-        while tried < frames:
+        while tried < frames and not deaths:
             for _ in range(batch):
                 frame = encode(random_message(rng), rng.randrange(1, 256), rng.randrange(256))
                 if frame is None:
@@ -47,8 +47,14 @@ def over_tcp(frames: int, seed: int, batch: int = 500) -> dict[str, object]:
                 if rng.random() < 0.05:  # garbage and cut frames in between
                     frame = frame[: rng.randrange(len(frame))] + bytes(
                         rng.randrange(256) for _ in range(rng.randrange(64)))
-                client.send_bytes(frame)
+                try:
+                    client.send_bytes(frame)
+                except OSError:  # the process closed the link or died
+                    deaths += 1
+                    break
                 tried += 1
+            if deaths:
+                break
             if sim.process.poll() is not None:
                 deaths += 1
                 break

@@ -17,7 +17,7 @@ from rovpilot.mission.errors import MissionError, MissionIssue
 from rovpilot.mission.feasibility import check_feasibility, performance_module
 from rovpilot.mission.limits import MAX_FILE_BYTES
 from rovpilot.mission.locate import LineLocator
-from rovpilot.mission.parse import DocumentChecker, _shown, build_segments, resolve_defaults
+from rovpilot.mission.parse import DocumentChecker, build_segments, resolve_defaults, short_repr
 from rovpilot.mission.schema import FORMAT_VERSION, TABLES
 from rovpilot.mission.validate import check_geometry
 from rovpilot.world import Tank, named_tank
@@ -131,7 +131,7 @@ class _Loader:
         try:
             return load_preset(name)
         except ConfigError as exc:
-            self.issue("vehicle", f"{_shown(name)}: {exc.reason} (a mission names a preset; "
+            self.issue("vehicle", f"{short_repr(name)}: {exc.reason} (a mission names a preset; "
                        "vehicle files are for the command line)")
             raise MissionError(self.issues) from exc
 

@@ -48,7 +48,7 @@ def _fmt_beyond(value: float, bound: float) -> str:
     return repr(value)
 
 
-def _shown(value: object, limit: int = 40) -> str:
+def short_repr(value: object, limit: int = 40) -> str:
     """``repr(value)`` cut to ``limit`` characters (a huge integer or string stays short)."""
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 100:
         return f"an integer of {len(str(abs(value)))} digits" if value.bit_length() < 13000 \
@@ -151,7 +151,7 @@ class DocumentChecker:
             if kind not in SEGMENT_TABLES:
                 close = difflib.get_close_matches(str(kind), SEGMENT_TABLES, n=1)
                 hint = f" (did you mean '{close[0]}'?)" if close else ""
-                self.issue(_join(where, "type"), f"unknown segment type {_shown(kind)}"
+                self.issue(_join(where, "type"), f"unknown segment type {short_repr(kind)}"
                            f"{hint}; known: " + ", ".join(SEGMENT_TABLES))
                 continue
             if kind == "repeat" and where.count("segment[") > MAX_REPEAT_DEPTH:
@@ -178,7 +178,7 @@ class DocumentChecker:
             return value
         if kind == "enum":
             if not isinstance(value, str) or value not in spec.choices:
-                shown = _shown(value) if isinstance(value, str) else _type_name(value)
+                shown = short_repr(value) if isinstance(value, str) else _type_name(value)
                 self.issue(path, f"must be one of {', '.join(spec.choices)}; got {shown}")
                 return _BAD
             return value
@@ -223,7 +223,7 @@ class DocumentChecker:
             if match is None:
                 kind = dimension.replace("_", " ")
                 article = "an" if kind[0] in "aeiou" else "a"
-                self.issue(path, f"cannot read {_shown(value)} as {extra}{article} {kind}"
+                self.issue(path, f"cannot read {short_repr(value)} as {extra}{article} {kind}"
                            f" (write a number in {base}, or e.g. '1 {base}')")
                 return _BAD
             unit = match.group("unit")
@@ -235,10 +235,10 @@ class DocumentChecker:
             try:
                 number = float(value)
             except OverflowError:
-                self.issue(path, f"{_shown(value)} is out of range: too large for a number")
+                self.issue(path, f"{short_repr(value)} is out of range: too large for a number")
                 return _BAD
         if not math.isfinite(number):
-            self.issue(path, f"must be finite, got {_shown(value)}")
+            self.issue(path, f"must be finite, got {short_repr(value)}")
             return _BAD
         if dimension == "length" and abs(number) > MAX_EXTENT_M:
             self.issue(path, f"{_fmt(number)} m is out of range: lengths and coordinates "
@@ -264,7 +264,7 @@ class DocumentChecker:
         if (low is not None and value < low) or (high is not None and value > high):
             bounds = [f"at least {int(low)}" if low is not None else "",
                       f"at most {int(high)}" if high is not None else ""]
-            self.issue(path, f"{_shown(value)} is out of range: must be "
+            self.issue(path, f"{short_repr(value)} is out of range: must be "
                        + " and ".join(b for b in bounds if b))
             return False
         return True

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 
@@ -92,3 +93,68 @@ def test_connections_over_the_cap_are_refused_with_a_log_line(start_sim, connect
     assert _alive(first) and _alive(second)
     err = _stop(sim)
     assert "refused" in err and "--max-links" in err
+
+
+def test_random_frames_over_tcp_from_any_system_id(start_sim):
+    import random
+
+    from firmware_sim.client import MavClient
+    from firmware_sim.fuzz import encode, random_message
+
+    sim = start_sim("--speedup", "20")
+    client = MavClient(sim.tcp_port)
+    rng = random.Random(0)  # this seed once set BARO_SPEC_GRAV = 1e-45 and killed telemetry
+    try:
+        sent = 0
+        while sent < 16500:
+            frame = encode(random_message(rng), rng.randrange(1, 256), rng.randrange(256))
+            if frame is None:
+                continue
+            if rng.random() < 0.05:
+                frame = frame[: rng.randrange(len(frame))] + bytes(
+                    rng.randrange(256) for _ in range(rng.randrange(64)))
+            client.send_bytes(frame)
+            sent += 1
+        assert _alive(client)
+    finally:
+        client.close()
+    stats = json.loads(_stop(sim).strip().splitlines()[-1])["firmware_sim"]
+    assert stats["rejected_messages"] == 0 and stats["telemetry_errors"] == 0
+
+
+def test_running_out_of_descriptors_does_not_kill_it():
+    import resource
+    import socket
+    import subprocess
+    import sys
+
+    def low_limit() -> None:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (32, 32))
+
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_sim", "--endpoint",
+                             "tcpin:127.0.0.1:0", "--max-links", "1000", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=low_limit)
+    socks: list[socket.socket] = []
+    try:
+        assert proc.stdout is not None
+        port = int(proc.stdout.readline().strip().rsplit(":", 1)[1])
+        assert "ready" in proc.stdout.readline()
+        for _ in range(40):
+            with contextlib.suppress(OSError):
+                socks.append(socket.create_connection(("127.0.0.1", port), timeout=0.3))
+        time.sleep(1.5)
+        assert proc.poll() is None
+        for s in socks:
+            s.close()
+        socks = []
+        time.sleep(1.5)  # the listener rests a second, then serves again
+        with socket.create_connection(("127.0.0.1", port), timeout=3) as s:
+            s.settimeout(3)
+            assert s.recv(4096)
+    finally:
+        for s in socks:
+            s.close()
+        proc.terminate()
+        _out, err = proc.communicate(timeout=10)
+    assert "Too many open files" in err and "Traceback" not in err

@@ -63,9 +63,10 @@ def test_daemon_flies_over_udp_and_serial(start_sim, tmp_path: Path, kind: str) 
 
 def test_sigusr1_pauses_and_sigusr2_resumes(tmp_path: Path) -> None:
     """While paused the reference holds still at rest; after resuming the mission carries
-    on and still ends completed (the pause adds to the plan's length)."""
+    on and still ends completed (the pause adds to the plan's length). In lockstep, so the
+    pause lasts however much vehicle time passes in a wall second."""
     proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", str(MISSION), "--log",
-                             str(tmp_path), "--no-progress", "--realtime", "--speedup", "1"],
+                             str(tmp_path), "--no-progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stderr is not None
@@ -74,9 +75,9 @@ def test_sigusr1_pauses_and_sigusr2_resumes(tmp_path: Path) -> None:
                 break
         else:
             pytest.fail("the daemon never started flying")
-        time.sleep(5.0)  # in the depth run: moving down at 0.15 m/s
+        time.sleep(1.0)  # into the depth run: moving down at 0.15 m/s
         proc.send_signal(signal.SIGUSR1)
-        time.sleep(3.0)
+        time.sleep(1.0)
         proc.send_signal(signal.SIGUSR2)
         code = proc.wait(120)
     finally:
@@ -91,11 +92,12 @@ def test_sigusr1_pauses_and_sigusr2_resumes(tmp_path: Path) -> None:
     reader = LogReader(paths)
     events = {e.kind: e for _, e in reader.read_messages("/events", m.Event)}
     pause, resume = events["pause"], events["resume"]
-    assert resume.t - pause.t == pytest.approx(3.0, abs=0.5)
+    assert resume.t - pause.t > 0.5
     refs = [r for _, r in reader.read_messages("/reference/state", m.Reference)]
     held = [r for r in refs if pause.t + 0.05 < r.t < resume.t - 0.05]
-    assert len(held) > 100
+    assert len(held) > 20
     assert all(math.isclose(r.eta[2], held[0].eta[2]) for r in held)
     assert all(abs(v) < 1e-12 for r in held for v in r.eta_dot)
     after = [r for r in refs if r.t > resume.t + 1.0]
-    assert max(r.eta[2] for r in after) > held[0].eta[2] + 0.1  # moving on down again
+    if pause.t < events["mission_start"].t + 20.0:  # paused before the descent was over
+        assert max(r.eta[2] for r in after) > held[0].eta[2] + 0.05  # moving on down

@@ -14,13 +14,15 @@ import numpy as np
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--steps", type=int, default=20000,
-                        help="control periods recorded (default 20000)")
+    parser.add_argument("--steps", type=int, default=1500,
+                        help="control periods recorded (default 1500: 30 s at 50 Hz)")
     parser.add_argument("--queue-size", type=int, default=65536,
                         help="recorder queue in messages (default 65536, the Recorder's)")
-    parser.add_argument("--rate", type=float, default=0.0,
-                        help="control periods per second of wall time (default 0: as fast as "
-                             "possible); e.g. 50 for the daemon's pace")
+    parser.add_argument("--rate", type=float, default=50.0,
+                        help="control periods per second of wall time (default 50, the "
+                             "daemon's pace: the writer thread competes for the GIL as in a "
+                             "real loop); 0: as fast as possible (the queue may overflow and "
+                             "drop, see loop_dropped)")
 
 
 def _pace(start: float, k: int, period: float) -> None:

@@ -25,7 +25,7 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
                     "navigator_period_us_p50"]),
     "lockstep": (["--steps", "100"],
                  ["realtime_factor", "us_per_step", "sim_seconds", "wall_seconds"]),
-    "record": (["--steps", "300"],
+    "record": (["--steps", "300", "--rate", "0"],
                ["loop_step_us_p50", "loop_step_us_p99", "loop_step_us_max", "loop_messages",
                 "write_us_p50", "write_us_p99", "writer_msgs_per_s", "bytes_per_message"]),
     "analyze": (["--mission", str(ROOT / "mission_files" / "wall_lawnmower.toml"),

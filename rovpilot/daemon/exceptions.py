@@ -11,7 +11,7 @@ class ExitCode(IntEnum):
     """Process exit codes of ``rovpilot run`` (README lists them)."""
 
     COMPLETED = 0  # the mission ran to its end
-    MISSION_FAILED = 1  # collision or divergence judged afterwards
+    MISSION_FAILED = 1  # the autopilot reported a collision: stopped, neutral first
     USAGE = 2  # bad arguments, mission or configuration file
     STARTUP = 3  # a start-up check refused to fly (no heartbeat, sysid, servo functions...)
     FAILSAFE = 4  # a failsafe stopped the mission (stale telemetry, limits, capsize...)

@@ -197,8 +197,8 @@ class Daemon:
         if kind == "STATUSTEXT" and from_ap:
             text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
             self.event(now, "autopilot", text.strip("\x00"))
-            if text.startswith("Collision"):
-                self.stop_request = (ExitCode.FAILSAFE, "collision", text)
+            if text.startswith("Collision"):  # the mission failed: stop, neutral first
+                self.stop_request = (ExitCode.MISSION_FAILED, "collision", text)
             return
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(m, now)
@@ -342,8 +342,8 @@ class Daemon:
                 self.link.state = MAV_STATE_CRITICAL
                 self.say(f"{result.kind}: {result.detail}")
             now = self.driver.now() if self.lockstep else time.monotonic()
-            self.event(now, "failsafe" if result.code in (ExitCode.FAILSAFE,
-                                                          ExitCode.LINK_LOST) else "stop",
+            self.event(now, "failsafe" if result.code in (
+                ExitCode.FAILSAFE, ExitCode.LINK_LOST, ExitCode.MISSION_FAILED) else "stop",
                        f"{result.kind}: {result.detail}",
                        "info" if result.code == ExitCode.COMPLETED else "error")
             result.neutral_confirmed = self._safe_stop(result)
@@ -420,7 +420,8 @@ class Daemon:
                        f"within {self.s.neutral_confirm_s:g} s")
             self.say("thrusters neutral (confirmed by SERVO_OUTPUT_RAW)" if confirmed
                      else "thrusters neutral sent (not confirmed by SERVO_OUTPUT_RAW)")
-            failsafe = result.code in (ExitCode.FAILSAFE, ExitCode.LINK_LOST)
+            failsafe = result.code in (ExitCode.FAILSAFE, ExitCode.LINK_LOST,
+                                       ExitCode.MISSION_FAILED)
             if self.armed_by_us:
                 link.command(MAV_CMD_COMPONENT_ARM_DISARM, 0, timeout=1.0)
             if failsafe and self.s.on_failsafe == "surface":

@@ -379,3 +379,23 @@ def test_lockstep_runs_are_deterministic_for_a_seed(tmp_path: Path) -> None:
         pwm.append(commands["pwm"])
     assert pwm[0].shape == pwm[1].shape and pwm[0].shape[0] > 1000
     assert (pwm[0] == pwm[1]).all()
+
+
+def test_a_collision_reported_by_the_autopilot_fails_the_mission(start_sim,
+                                                                 tmp_path: Path) -> None:
+    """The real tank is shorter than the mission thinks: firmware_sim reports the wall
+    contact (STATUSTEXT "Collision: ..."), the daemon stops with neutral thrust, exit 1."""
+    from rovpilot.cli.run import world_for
+    from rovpilot.mission import load_mission
+
+    mission = DATA / "speed_x_0.50.toml"
+    world = tmp_path / "short-pool.toml"
+    world.write_text(world_for(load_mission(mission)).replace("length = 130.0",
+                                                               "length = 12.0"))
+    sim = start_sim("--lockstep", "--world", str(world))
+    code, result, err = run_daemon(str(mission), "--connect", f"tcp:127.0.0.1:{sim.tcp_port}",
+                                   "--lockstep", "--configure", "--anchor", "config",
+                                   "--log", str(tmp_path / "log"))
+    assert code == 1, err
+    assert result["result"] == "collision" and "Collision" in result["detail"]
+    assert result["neutral_confirmed"]

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from rovpilot.daemon import startup
 from rovpilot.daemon.clock import LockstepDriver, RealtimeDriver, Tick
@@ -177,6 +178,7 @@ class Daemon:
         self.collect: list[Sample] | None = None  # samples kept for the bump test
         self._next_hb_t = -math.inf
         self._next_sync = -math.inf
+        self._saturated = False  # the previous period's saturation, for the supervisor
 
     # --- messages ------------------------------------------------------------------------
     def _local_now(self, wall: float) -> float:
@@ -264,8 +266,6 @@ class Daemon:
             self.stop_request = (ExitCode.STOPPED, "abort", "MAV_CMD_DO_FLIGHTTERMINATION")
         else:
             result = 3  # MAV_RESULT_UNSUPPORTED
-        from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
         link.send(mavlink.MAVLink_command_ack_message(cmd, result, 0, 0, m.get_srcSystem(),
                                                       m.get_srcComponent()))
 
@@ -337,6 +337,9 @@ class Daemon:
             result.code, result.kind, result.detail = ExitCode.STARTUP, "startup", str(exc)
         except LinkLostError as exc:
             result.code, result.kind, result.detail = ExitCode.LINK_LOST, "link_lost", str(exc)
+        except Exception as exc:  # a fault of ours: still neutral thrusters and a closed log
+            result.code, result.kind = ExitCode.FAILSAFE, "exception"
+            result.detail = f"{type(exc).__name__}: {exc}"
         finally:
             if result.code != ExitCode.COMPLETED:
                 self.link.state = MAV_STATE_CRITICAL
@@ -474,6 +477,9 @@ class Daemon:
         return pose
 
     def _fly(self) -> None:
+        if isinstance(self.driver, RealtimeDriver):  # the flight's own schedule and count
+            self.driver.next_due = None
+            self.driver.overruns = 0
         tick = self.driver.next_tick()
         pose = self.anchor(tick.t)
         start = self.mission.start
@@ -536,8 +542,6 @@ class Daemon:
             if self.progress is not None and t >= next_progress:
                 next_progress = t + _PROGRESS_EVERY_S
                 self.progress(plan.elapsed(t), plan.duration)
-
-    _saturated = False
 
     def _record_step(self, t: float, tick: Tick, prev: Tick | None, est: StateEstimate,
                      out: Any, compute: float, sent_wall: float) -> None:

@@ -18,6 +18,7 @@ from rovpilot import __version__
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
     "run",
+    "doctor",
     "sim",
     "mission",
     "compare",

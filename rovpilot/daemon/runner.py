@@ -171,8 +171,9 @@ class Daemon:
         self.plan: FlightPlan | None = None
         self._hb_t = -math.inf
         self._attitude_wall = math.nan
-        self._servo_after: float | None = None
-        self._neutral_seen = False
+        self._expect_us = esc.NEUTRAL_US
+        self._expect_after: float | None = None
+        self.outputs_seen = False  # SERVO_OUTPUT_RAW showed _expect_us after _expect_after
         self.measured_rates: dict[str, float] = {}
         self._pending: list[Sample] = []
         self.collect: list[Sample] | None = None  # samples kept for the bump test
@@ -241,8 +242,9 @@ class Daemon:
                 sup.servo_report(s.t, outs, self.outputs)
                 self._write(tp.THRUSTER_OUTPUT, s.t, msg.Thrusters(
                     s.t, esc.thrust_from_pulses(pwm, self.step.voltage), pwm))
-                if self._servo_after is not None and s.t >= self._servo_after:
-                    self._neutral_seen = all(p == esc.NEUTRAL_US for p in pwm)
+                if self._expect_after is not None and s.t >= self._expect_after \
+                        and all(p == self._expect_us for p in pwm):
+                    self.outputs_seen = True
         elif isinstance(s, PowerSample):
             self._write(tp.TELEMETRY_POWER, s.t, msg.Power(
                 s.t, s.voltage, s.current if math.isfinite(s.current) else -1.0))
@@ -367,22 +369,30 @@ class Daemon:
         return result
 
     # --- neutral periods -------------------------------------------------------------------------
-    def send_neutral(self, t: float) -> None:
-        """1500 us on every thruster channel, recorded on /thrusters/command."""
-        neutral = [esc.NEUTRAL_US] * len(self.channels)
-        self.link.override(self.channels, neutral)
-        self.supervisor.commanded(t, tuple(neutral))
-        n = len(self.channels)
-        self._write(tp.THRUSTER_COMMAND, t, msg.Thrusters(t, [0.0] * n, neutral,
-                                                          [False] * n))
+    def expect_outputs(self, pwm: int, after: float) -> None:
+        """Watch SERVO_OUTPUT_RAW for ``pwm`` (us) on every thruster output in samples from
+        loop time ``after`` on (``outputs_seen``)."""
+        self._expect_us = int(pwm)
+        self._expect_after = after
+        self.outputs_seen = False
 
-    def neutral_ticks(self, duration: float) -> Tick:
-        """Send neutral on every channel for ``duration`` s of loop time; the last tick."""
+    def send_neutral(self, t: float, pwm: int = esc.NEUTRAL_US) -> None:
+        """``pwm`` (default 1500 us: neutral) on every thruster channel, recorded on
+        /thrusters/command."""
+        n = len(self.channels)
+        values = [int(pwm)] * n
+        self.link.override(self.channels, values)
+        self.supervisor.commanded(t, tuple(values))
+        self._write(tp.THRUSTER_COMMAND, t, msg.Thrusters(t, [0.0] * n, values, [False] * n))
+
+    def neutral_ticks(self, duration: float, pwm: int = esc.NEUTRAL_US) -> Tick:
+        """Send neutral (or another no-thrust ``pwm`` inside the dead band) on every
+        channel for ``duration`` s of loop time; the last tick."""
         tick = self.driver.next_tick()
         end = tick.t + duration
         while True:
             self._heartbeat(tick.t)
-            self.send_neutral(tick.t)
+            self.send_neutral(tick.t, pwm)
             if tick.t >= end:
                 return tick
             tick = self.driver.next_tick()
@@ -408,14 +418,13 @@ class Daemon:
         try:
             tick = Tick(self.driver.now(), self.driver.now(), time.monotonic())
             self.send_neutral(tick.t)  # at once: within the period the failsafe was found in
-            self._servo_after = tick.t + 0.05
-            self._neutral_seen = False
+            self.expect_outputs(esc.NEUTRAL_US, tick.t + 0.05)
             deadline = time.monotonic() + self.s.neutral_confirm_s
             while time.monotonic() < deadline:
                 tick = self.driver.next_tick()
                 self._heartbeat(tick.t)
                 self.send_neutral(tick.t)
-                if self._neutral_seen:
+                if self.outputs_seen:
                     confirmed = True
                     break
             self.event(tick.t, "neutral", "SERVO_OUTPUT_RAW shows 1500 us on every thruster"

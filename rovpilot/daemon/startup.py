@@ -31,6 +31,10 @@ if TYPE_CHECKING:
     from rovpilot.daemon.runner import Daemon
 
 SERVO_FUNCTION_RCIN1 = 51  # RCIN1 .. RCIN16 = 51 .. 66
+#: The outputs-follow probe: this far above neutral (us), well inside the T200 dead band
+#: (about +-25 us), for this long (s).
+PROBE_OFFSET_US = 8
+PROBE_S = 0.6
 MAV_RESULT_ACCEPTED = 0
 #: REQUEST_DATA_STREAM group of each stream (ArduPilot's grouping), for the fallback.
 STREAM_GROUPS: dict[str, int] = {
@@ -50,13 +54,7 @@ STREAM_SAMPLES: dict[str, str] = {
 def run(d: Daemon) -> None:
     """Run the start-up sequence on daemon ``d`` (see the module docstring)."""
     link, s = d.link, d.s
-    hb = link.wait_heartbeat(s.heartbeat_wait_s)
-    d.decoder.source = (link.target_system, link.target_component)
-    d.check(f"heartbeat: autopilot {link.target_system}/{link.target_component} (type "
-            f"{hb.type}, autopilot {hb.autopilot}, mode {hb.custom_mode}, "
-            f"{'armed' if hb.base_mode & 128 else 'disarmed'}); we are "
-            f"{link.system_id}/{link.component_id}")
-    link.send(d.time_base.request(link.clock()))
+    heartbeat(d)
     gcs_sysid(d)
     servo_functions(d)
     override_time(d)
@@ -76,6 +74,18 @@ def run(d: Daemon) -> None:
         armed = bool(link.autopilot_heartbeat and link.autopilot_heartbeat.base_mode & 128)
         d.check(f"arm: not asked to arm; the autopilot is {'armed' if armed else 'disarmed'} "
                 "(RC passthrough drives the thrusters either way)")
+
+
+def heartbeat(d: Daemon) -> None:
+    """Wait for the autopilot's HEARTBEAT; from then on only its messages are decoded."""
+    link = d.link
+    hb = link.wait_heartbeat(d.s.heartbeat_wait_s)
+    d.decoder.source = (link.target_system, link.target_component)
+    d.check(f"heartbeat: autopilot {link.target_system}/{link.target_component} (type "
+            f"{hb.type}, autopilot {hb.autopilot}, mode {hb.custom_mode}, "
+            f"{'armed' if hb.base_mode & 128 else 'disarmed'}); we are "
+            f"{link.system_id}/{link.component_id}")
+    link.send(d.time_base.request(link.clock()))
 
 
 def read_either(d: Daemon, names: tuple[str, ...]) -> tuple[str, float] | None:
@@ -214,8 +224,6 @@ def measure(d: Daemon) -> None:
     d.rate_counts = {}
     first = d.neutral_ticks(0.2)  # let requested rates take effect
     d.rate_counts = {}
-    d._servo_after = first.t + 0.1
-    d._neutral_seen = False
     d.collect = []
     last = d.neutral_ticks(s.measure_s)
     window, d.collect = d.collect, None
@@ -237,13 +245,21 @@ def measure(d: Daemon) -> None:
     if servo is None:
         raise StartupError("no SERVO_OUTPUT_RAW: cannot check that the outputs follow the "
                            "overrides")
-    got = [servo.outputs[i] for i in d.outputs]
-    if not d._neutral_seen:
+    # neutral alone proves little (disarmed motor outputs read 1500 too): a pulse inside the
+    # ESC's dead band moves nothing and shows whether the outputs are ours
+    probe = esc.NEUTRAL_US + PROBE_OFFSET_US
+    d.expect_outputs(probe, d.driver.now() + 0.1)
+    d.neutral_ticks(PROBE_S, pwm=probe)
+    d.neutral_ticks(0.1)
+    servo = d.latest_servo()
+    got = [servo.outputs[i] for i in d.outputs] if servo is not None else []
+    if not d.outputs_seen:
         raise StartupError(f"SERVO_OUTPUT_RAW outputs {[i + 1 for i in d.outputs]} read {got} "
-                           f"us while we command {esc.NEUTRAL_US}: the autopilot does not "
-                           "follow our overrides (GCS sysid or SERVOn_FUNCTION?)")
-    d.check(f"outputs follow the overrides: SERVO_OUTPUT_RAW reads {esc.NEUTRAL_US} us on "
-            f"outputs {d.outputs[0] + 1}..{d.outputs[-1] + 1}")
+                           f"us while we command {probe} (dead band, no thrust): the autopilot "
+                           "does not follow our overrides (GCS sysid or SERVOn_FUNCTION?)")
+    d.check(f"outputs follow the overrides: SERVO_OUTPUT_RAW read {probe} us on outputs "
+            f"{d.outputs[0] + 1}..{d.outputs[-1] + 1} while we sent {probe} (inside the "
+            "dead band), 1500 us after")
     depth_noise(d, window)
 
 

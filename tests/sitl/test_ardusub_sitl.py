@@ -102,7 +102,7 @@ def test_daemon_starts_up_and_flies_on_ardusub_sitl(ardusub: int, tmp_path: Path
     # the start-up sequence against the real thing: 4.7 parameter names, streams, outputs
     assert "MAV_GCS_SYSID = 255" in checks
     assert "BARO2_GND_PRESS" in checks
-    assert "outputs follow the overrides: SERVO_OUTPUT_RAW reads 1500" in checks
+    assert "outputs follow the overrides: SERVO_OUTPUT_RAW read 1508 us" in checks
     assert "position: LOCAL_POSITION_NED after" in checks
     assert "depth noise:" in checks
     assert proc.returncode == 0, proc.stderr

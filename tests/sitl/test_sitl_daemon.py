@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from rovpilot.record import messages as m
 from rovpilot.record.reader import LogReader
@@ -399,3 +400,30 @@ def test_a_collision_reported_by_the_autopilot_fails_the_mission(start_sim,
     assert code == 1, err
     assert result["result"] == "collision" and "Collision" in result["detail"]
     assert result["neutral_confirmed"]
+
+
+def test_doctor_reports_every_check_and_changes_nothing(start_sim, connect) -> None:
+    sim = start_sim("--lockstep")
+
+    def doctor() -> tuple[int, dict]:
+        proc = subprocess.run([sys.executable, "-m", "rovpilot", "doctor", "--connect",
+                               f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep", "--json"],
+                              capture_output=True, text=True, timeout=120)
+        return proc.returncode, json.loads(proc.stdout)
+
+    code, out = doctor()
+    checks = {c["name"]: c for c in out["checks"]}
+    assert code == 3 and not out["ok"]
+    assert checks["heartbeat"]["ok"] and checks["gcs sysid"]["ok"]
+    assert not checks["servo functions"]["ok"]  # ArduSub's defaults: Motor1..8
+    # disarmed motor outputs read 1500: only the dead-band probe shows they are not ours
+    assert not checks["rates and outputs"]["ok"] and "1508" in checks["rates and outputs"][
+        "detail"]
+    client = connect(sim)
+    for n in range(1, 9):
+        client.send(mavlink.MAVLink_param_set_message(1, 1, f"SERVO{n}_FUNCTION".encode(),
+                                                      58 + n, 4))
+        assert client.recv_match("PARAM_VALUE", 5.0,
+                                 lambda m, n=n: m.param_id == f"SERVO{n}_FUNCTION") is not None
+    code, out = doctor()
+    assert code == 0 and out["ok"], out

@@ -1,0 +1,92 @@
+"""``rovpilot doctor --connect URL``: check a vehicle before the first dive (the daemon's
+start-up checks, all of them, changing nothing) and print a pass/fail table."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+#: The mission the checks are set up with: nothing is flown.
+_PROBE = """format = 1
+name = "doctor"
+vehicle = "{vehicle}"
+[tank]
+name = "cabin"
+[start]
+position = [9.0, 11.0, 2.0]
+heading = 0
+[[segment]]
+type = "hold"
+duration = 1
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``doctor`` sub-command."""
+    p = subparsers.add_parser(
+        "doctor", help="check a vehicle before the first dive: heartbeat, GCS id, servo "
+                       "functions, override timeout, streams, outputs, time sync, disk")
+    p.add_argument("--connect", metavar="URL", required=True,
+                   help="autopilot connection (as for `rovpilot run`)")
+    p.add_argument("--vehicle", default="bluerov2-heavy",
+                   help="vehicle preset or file: its channel map is checked "
+                        "(default bluerov2-heavy)")
+    p.add_argument("--config", metavar="FILE", help="daemon settings ([daemon] table)")
+    p.add_argument("--system-id", type=int, help="our MAVLink system id (default 255)")
+    p.add_argument("--component-id", type=int, help="our component id (default 191)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="the autopilot is firmware_sim in --lockstep")
+    p.add_argument("--log-dir", default="logs", help="where logs will go (disk check)")
+    p.add_argument("--json", action="store_true", help="print the checks as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run every check; 0 when all pass, 3 when one fails, 2 for bad arguments."""
+    import json
+
+    from rovpilot.daemon.doctor import examine
+    from rovpilot.daemon.exceptions import ExitCode
+    from rovpilot.daemon.runner import Daemon
+    from rovpilot.daemon.settings import DaemonSettings, load_settings
+    from rovpilot.daemon.vehicle_link import VehicleLink
+    from rovpilot.exceptions import ConfigError
+    from rovpilot.mission import loads_mission
+    from rovpilot.vehicle import load_vehicle
+    from rovpilot.vehicle.loader import list_presets
+
+    overrides: dict[str, Any] = {"system_id": args.system_id,
+                                 "component_id": args.component_id}
+    try:
+        params = load_vehicle(args.vehicle)
+        settings = (load_settings(args.config, **overrides) if args.config else
+                    DaemonSettings(**{k: v for k, v in overrides.items() if v is not None}))
+    except (ConfigError, ValueError) as exc:
+        print(f"rovpilot doctor: {exc}", file=sys.stderr)
+        return ExitCode.USAGE
+    preset = params.name if params.name in list_presets() else "paper-rov"
+    mission = loads_mission(_PROBE.format(vehicle=preset), "<doctor>")
+    try:
+        link = VehicleLink(args.connect, time.monotonic, system_id=settings.system_id,
+                           component_id=settings.component_id)
+    except (ConnectionError, OSError, ValueError) as exc:
+        print(f"rovpilot doctor: {exc}", file=sys.stderr)
+        return ExitCode.STARTUP
+    try:
+        daemon = Daemon(mission, settings, link, params=params, lockstep=args.lockstep)
+        results = examine(daemon, Path(args.log_dir))
+    finally:
+        link.close()
+    ok = all(r.ok for r in results)
+    if args.json:
+        print(json.dumps({"ok": ok, "checks": [vars(r) for r in results]}))
+    else:
+        width = max(len(r.name) for r in results)
+        for r in results:
+            print(f"{r.name:<{width}}  {'pass' if r.ok else 'FAIL'}  {r.detail}")
+        print("all checks passed" if ok else
+              f"{sum(not r.ok for r in results)} of {len(results)} checks failed")
+    return 0 if ok else ExitCode.STARTUP

@@ -19,6 +19,7 @@ from rovpilot import __version__
 COMMAND_MODULES: tuple[str, ...] = (
     "run",
     "doctor",
+    "config",
     "sim",
     "mission",
     "compare",

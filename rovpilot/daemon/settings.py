@@ -104,6 +104,14 @@ class DaemonSettings:
             problems.append(("on_failsafe", f"must be one of {', '.join(FAILSAFE_ACTIONS)}"))
         if self.anchor not in ANCHORS:
             problems.append(("anchor", f"must be one of {', '.join(ANCHORS)}"))
+        for name in ("max_depth", "ground_pressure"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                problems.append((name, f"must be a number > 0, got {v!r}"))
+        if not all(math.isfinite(v) for v in (*self.tank_origin_local,
+                                               self.tank_yaw_local_deg, self.wall_margin,
+                                               self.position_wait_s, self.hold_after_s)):
+            problems.append(("tank_origin_local", "must be finite numbers"))
         if not 0.0 < self.min_rate_fraction <= 1.0:
             problems.append(("min_rate_fraction", "must be in (0, 1]"))
         if self.override_time > 3.0:
@@ -124,14 +132,30 @@ class DaemonSettings:
 
 def load_settings(path: str | Path, **overrides: Any) -> DaemonSettings:
     """Settings from the ``[daemon]`` table of a TOML file, then ``overrides``; raises
-    ConfigError(file, field, reason)."""
+    ConfigError(file, field, reason, line)."""
+    from rovpilot.mission.locate import LineLocator
+
     source = str(path)
     try:
-        doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(source, "-", f"cannot read: {exc.strerror or exc}") from exc
+        text = Path(path).read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(source, "-", f"cannot read: {getattr(exc, 'strerror', None) or exc}"
+                          ) from exc
+    try:
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(source, "-", f"not valid TOML: {exc}") from exc
+        raise ConfigError(source, "-", f"not valid TOML: {exc}",
+                          getattr(exc, "lineno", None)) from exc
+    locate = LineLocator(text)
+    try:
+        return _settings(doc, source, overrides)
+    except ConfigError as exc:
+        if exc.line is None:
+            raise ConfigError(source, exc.field, exc.reason, locate.line_of(exc.field)) from exc
+        raise
+
+
+def _settings(doc: dict[str, Any], source: str, overrides: dict[str, Any]) -> DaemonSettings:
     table = doc.get("daemon", {})
     extra = sorted(set(doc) - {"daemon"})
     if extra:
@@ -144,17 +168,81 @@ def load_settings(path: str | Path, **overrides: Any) -> DaemonSettings:
         if key not in fields:
             raise ConfigError(source, f"daemon.{key}", "unknown key")
         default = getattr(DaemonSettings(), key)
+        where = f"daemon.{key}"
+        number = isinstance(value, int | float) and not isinstance(value, bool)
         if isinstance(default, bool) and not isinstance(value, bool):
-            raise ConfigError(source, f"daemon.{key}", "must be true or false")
+            raise ConfigError(source, where, "must be true or false")
+        if isinstance(default, int | float) and not isinstance(default, bool) and not number:
+            raise ConfigError(source, where, f"must be a number, got {value!r}")
+        if default is None and not number:  # optional numbers: max_depth, ground_pressure
+            raise ConfigError(source, where, f"must be a number, got {value!r}")
+        if isinstance(default, str) and not isinstance(value, str):
+            raise ConfigError(source, where, "must be a string")
         if isinstance(default, tuple):
-            if not (isinstance(value, list) and len(value) == len(default)):
-                raise ConfigError(source, f"daemon.{key}", f"must be {len(default)} numbers")
+            if not (isinstance(value, list) and len(value) == len(default)
+                    and all(isinstance(v, int | float) and not isinstance(v, bool)
+                            for v in value)):
+                raise ConfigError(source, where, f"must be {len(default)} numbers")
             value = tuple(float(v) for v in value)
-        if isinstance(default, dict) and not isinstance(value, dict):
-            raise ConfigError(source, f"daemon.{key}", "must be a table of Hz per message")
+        if isinstance(default, dict):
+            if not isinstance(value, dict) or not all(
+                    isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+                    for v in value.values()):
+                raise ConfigError(source, where, "must be a table of message = Hz (> 0)")
+            value = {str(k): float(v) for k, v in value.items()}
         values[key] = value
     values.update({k: v for k, v in overrides.items() if v is not None})
     try:
         return DaemonSettings(**values)
     except (ValueError, TypeError) as exc:
-        raise ConfigError(source, "daemon", str(exc)) from exc
+        name, sep, reason = str(exc).partition(": ")
+        field_ = f"daemon.{name}" if sep and name in fields else "daemon"
+        raise ConfigError(source, field_, reason if sep else str(exc)) from exc
+
+
+#: A commented configuration file with every key at its default (``rovpilot config example``).
+EXAMPLE = """# rovpilot run --config FILE: the daemon's settings. Every key is optional;
+# these are the defaults. Units: s, Hz, m, degrees. docs/daemon.md explains each.
+[daemon]
+system_id = 255            # our MAVLink system id: the autopilot's MAV_GCS_SYSID
+component_id = 191         # MAV_COMP_ID_ONBOARD_COMPUTER
+rate_hz = 50.0             # control rate (ArduSub reads RC input at 50 Hz)
+heartbeat_wait_s = 10.0    # wait this long for the autopilot's HEARTBEAT
+link_timeout = 3.0         # no autopilot HEARTBEAT this long: link lost
+stale_attitude = 0.3       # s without ATTITUDE: failsafe
+stale_imu = 0.3            # s without RAW_IMU
+stale_depth = 1.0          # s without SCALED_PRESSURE2
+max_position_sigma = 2.0   # m of position uncertainty: failsafe
+capsize_deg = 60.0         # |roll| or |pitch| beyond this: failsafe
+saturation_limit_s = 10.0  # thrusters saturated without a break this long: failsafe
+wall_margin = 0.05         # m kept between the hull and the tank's walls and floor
+# max_depth = 10.0         # m; default: the tank's floor
+on_failsafe = "exit"       # exit | hold | surface, after neutral thrusters
+configure = false          # set SERVOn_FUNCTION and RC_OVERRIDE_TIME instead of refusing
+set_gcs_sysid = false      # set MAV_GCS_SYSID/SYSID_MYGCS to system_id instead of refusing
+override_time = 1.0        # RC_OVERRIDE_TIME to set with configure (s, at most 3)
+min_rate_fraction = 0.7    # a required stream below this share of its rate refuses the run
+measure_s = 2.0            # s of neutral commands measuring rates at start-up
+arm = false                # arm before the mission
+bump_test = false          # pulse each thruster and check its sign before flying
+anchor = "start"           # start: the mission starts where the vehicle is; config: below
+tank_origin_local = [0.0, 0.0]   # m: the tank corner in LOCAL_POSITION_NED (anchor = config)
+tank_yaw_local_deg = 0.0   # deg: the tank's x axis heading in the local frame
+start_tolerance_m = 0.1    # farther from the mission's start: a go-to-start transit first
+start_tolerance_deg = 10.0
+transit_speed = 0.2        # m/s of the go-to-start transit
+hold_after_s = 5.0         # s holding the last pose after the mission
+use_position = false       # fuse LOCAL_POSITION_NED positions (a dead-reckoning DVL drifts)
+position_wait_s = 0.0      # wait up to this long for LOCAL_POSITION_NED before flying
+# ground_pressure = 101325.0  # Pa; default: the autopilot's BARO2_GND_PRESS
+neutral_confirm_s = 2.0    # re-send neutral until SERVO_OUTPUT_RAW shows it, this long at most
+
+[daemon.streams]           # message: Hz requested with MAV_CMD_SET_MESSAGE_INTERVAL
+ATTITUDE = 50.0
+RAW_IMU = 50.0
+SCALED_PRESSURE2 = 10.0
+LOCAL_POSITION_NED = 50.0
+DISTANCE_SENSOR = 10.0
+SERVO_OUTPUT_RAW = 10.0
+SYS_STATUS = 2.0
+"""

@@ -7,6 +7,7 @@ import math
 import socket
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -328,3 +329,42 @@ def test_pause_resume_abort_commands_addressed_to_the_daemon() -> None:
         link.close()
     finally:
         srv.close()
+
+
+def test_config_example_is_the_defaults_and_errors_have_lines(tmp_path) -> None:
+    import dataclasses
+
+    from rovpilot.daemon.settings import EXAMPLE
+
+    example = tmp_path / "example.toml"
+    example.write_text(EXAMPLE)
+    assert dataclasses.asdict(load_settings(example)) == dataclasses.asdict(DaemonSettings())
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[daemon]\nrate_hz = 50.0\n\nstale_imu = "soon"\n')
+    with pytest.raises(ConfigError) as err:
+        load_settings(bad)
+    assert str(err.value) == f"{bad}:4: daemon.stale_imu: must be a number, got 'soon'"
+
+
+@given(st.sampled_from(["rate_hz", "stale_imu", "configure", "anchor", "streams",
+                        "tank_origin_local", "max_depth", "system_id", "on_failsafe"]),
+       st.one_of(st.integers(-10**30, 10**30), st.floats(allow_nan=True), st.text(max_size=5),
+                 st.booleans(), st.lists(st.floats(), max_size=3),
+                 st.dictionaries(st.text(max_size=4), st.floats(), max_size=2)))
+def test_any_value_in_a_settings_file_gives_a_clean_error_or_settings(key, value) -> None:
+    import tempfile
+
+    import tomli_w
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "s.toml"
+        try:
+            path.write_text(tomli_w.dumps({"daemon": {key: value}}))
+        except (TypeError, ValueError):
+            return  # not representable in TOML
+        try:
+            s = load_settings(path)
+        except ConfigError as exc:
+            assert str(path) in str(exc) and f"daemon.{key}" in str(exc)
+        else:
+            assert isinstance(s, DaemonSettings)

@@ -20,6 +20,7 @@ from firmware_sim.autopilot import MAV_SEVERITY_CRITICAL, Autopilot, Send, log_s
 from firmware_sim.lockstep import LockstepGate
 from firmware_sim.options import SimOptions
 from firmware_sim.params import HIDDEN_NAMES, ParameterStore, default_specs
+from firmware_sim.routing import Router
 from firmware_sim.streams import StreamSchedule
 from firmware_sim.telemetry import Telemetry
 from firmware_sim.vehicle_sim import VehicleSim
@@ -49,6 +50,7 @@ class RunStats:
     lockstep_timeouts: int = 0
     realtime_rebases: int = 0
     collisions: int = 0
+    forwarded: int = 0  # frames routed from one link to another
     busy_time: float = 0.0  # wall s spent stepping and emitting (not waiting)
     cpu_time: float = 0.0  # process CPU s since the loop started
 
@@ -72,6 +74,7 @@ class FirmwareSim:
             self.params.set("RNGFND1_TYPE", 10)  # MAVLink-type rangefinder (sonar)
         factory = MavFactory(options.sysid, 1, options.signing_key, options.signing_state)
         self.hub = Hub(factory, self._on_new_link, max_links=options.max_links, log=log_stderr)
+        self.router = Router(options.sysid)
         self.autopilot = Autopilot(self.params, self.hub.broadcast, self._request_message,
                                    has_position=world.dvl is not None)
         self.telemetry = Telemetry(self.sim, self.autopilot, self._link_counters,
@@ -116,7 +119,8 @@ class FirmwareSim:
 
     def _service(self, timeout: float) -> None:
         for link, msg in self.hub.poll(timeout):
-            self.autopilot.handle(msg, self.sim.t, link.send, link.state)
+            if self.router.route(link, msg, self.hub.links):
+                self.autopilot.handle(msg, self.sim.t, link.send, link.state)
         self.hub.flush()
 
     # --- the loop -----------------------------------------------------------------------
@@ -164,6 +168,7 @@ class FirmwareSim:
         s.unhandled_messages, s.rejected_messages = c.unhandled, c.rejected
         s.links_refused = self.hub.refused
         s.lockstep_timeouts = self.gate.timeouts
+        s.forwarded = self.router.forwarded
         return s
 
     def stop(self) -> None:

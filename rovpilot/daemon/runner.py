@@ -195,7 +195,8 @@ class Daemon:
             self._hb_t = now
             return
         if kind == "TIMESYNC":
-            self.time_base.on_reply(m, wall)
+            if from_ap:  # another peer's reply (routed through the autopilot) is not its clock
+                self.time_base.on_reply(m, wall)
             return
         if kind == "STATUSTEXT" and from_ap:
             text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")

@@ -101,3 +101,50 @@ def test_sigusr1_pauses_and_sigusr2_resumes(tmp_path: Path) -> None:
     after = [r for r in refs if r.t > resume.t + 1.0]
     if pause.t < events["mission_start"].t + 20.0:  # paused before the descent was over
         assert max(r.eta[2] for r in after) > held[0].eta[2] + 0.05  # moving on down
+
+
+def test_a_ground_station_pauses_resumes_and_aborts_through_the_autopilot(
+        start_sim, connect, tmp_path: Path) -> None:
+    """A GCS on its own link sends commands to the daemon's component; firmware_sim routes
+    them (as ArduPilot does) to the daemon's link, and the daemon's COMMAND_ACK back."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    sim = start_sim("--lockstep", "--world", _world(tmp_path))
+    proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", str(MISSION), "--connect",
+                             f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep", "--configure",
+                             "--anchor", "config", "--log", str(tmp_path / "log"),
+                             "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            if "flying sitl-z-0.15" in line:
+                break
+        gcs = connect(sim, sysid=250, compid=190)
+
+        def command(cmd: int, p1: float) -> None:
+            gcs.send(mavlink.MAVLink_command_long_message(255, 191, cmd, 0, p1, 0, 0, 0, 0, 0,
+                                                          0))
+            ack = gcs.recv_match("COMMAND_ACK", 10.0, lambda m: m.command == cmd)
+            assert ack is not None and ack.result == 0, f"no ACK for command {cmd}"
+            assert (ack.get_srcSystem(), ack.get_srcComponent()) == (255, 191)
+
+        command(193, 0.0)  # MAV_CMD_DO_PAUSE_CONTINUE: pause
+        time.sleep(0.5)
+        command(193, 1.0)  # continue
+        time.sleep(0.5)
+        command(185, 1.0)  # MAV_CMD_DO_FLIGHTTERMINATION: abort
+        code = proc.wait(60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)
+        for stream in (proc.stdout, proc.stderr):
+            if stream:
+                stream.close()
+    assert code == 6  # stopped by the operator
+    paths = sorted(str(p) for p in (tmp_path / "log").glob("run_*.mcap"))
+    kinds = [(e.kind, e.detail) for _, e in LogReader(paths).read_messages("/events", m.Event)]
+    assert ("pause", "MAV_CMD_DO_PAUSE_CONTINUE") in kinds
+    assert ("resume", "MAV_CMD_DO_PAUSE_CONTINUE") in kinds
+    assert any(k == "stop" and "MAV_CMD_DO_FLIGHTTERMINATION" in d for k, d in kinds)

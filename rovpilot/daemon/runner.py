@@ -11,6 +11,7 @@ real clock and recorded on /timing.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import json
 import math
@@ -278,8 +279,10 @@ class Daemon:
             return
         if pause and plan.pause(now):
             self.event(now, "pause", why)
+            self.status("paused")
         elif not pause and plan.resume(now):
             self.event(now, "resume", why)
+            self.status("resumed")
 
     def latest_servo(self) -> ServoSample | None:
         """The newest SERVO_OUTPUT_RAW sample."""
@@ -295,6 +298,12 @@ class Daemon:
         """Log an event (and a /log line) at loop time ``t``."""
         if self.rec is not None:
             self.rec.event(max(round(t * 1e9), 0), kind, detail, level)
+
+    def status(self, text: str, severity: int = 6) -> None:
+        """A STATUSTEXT from our component (ground stations show it; MAV_SEVERITY 6 info,
+        4 warning, 2 critical): what the daemon is doing, at every transition."""
+        self.link.send(mavlink.MAVLink_statustext_message(
+            severity, f"rovpilot: {text}"[:50].encode(), 0, 0))
 
     def check(self, line: str) -> None:
         """One start-up check result: printed, kept, logged."""
@@ -347,6 +356,9 @@ class Daemon:
             if result.code != ExitCode.COMPLETED:
                 self.link.state = MAV_STATE_CRITICAL
                 self.say(f"{result.kind}: {result.detail}")
+            with contextlib.suppress(OSError):
+                self.status(f"{result.kind}: {result.detail}",
+                            6 if result.code == ExitCode.COMPLETED else 2)
             now = self.driver.now() if self.lockstep else time.monotonic()
             self.event(now, "failsafe" if result.code in (
                 ExitCode.FAILSAFE, ExitCode.LINK_LOST, ExitCode.MISSION_FAILED) else "stop",
@@ -512,6 +524,7 @@ class Daemon:
                              t0=plan.mission_t0, reference_path=sample_path(traj), roll=False)
         self.say(f"flying {self.mission.name}: {plan.duration:.0f} s of plan at "
                  f"{self.s.rate_hz:g} Hz")
+        self.status(f"flying {self.mission.name}")
         next_progress = tick.t
         prev: Tick | None = None
         while True:

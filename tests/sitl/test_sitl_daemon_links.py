@@ -121,13 +121,22 @@ def test_a_ground_station_pauses_resumes_and_aborts_through_the_autopilot(
             if "flying sitl-z-0.15" in line:
                 break
         gcs = connect(sim, sysid=250, compid=190)
+        texts: list[str] = []
 
         def command(cmd: int, p1: float) -> None:
             gcs.send(mavlink.MAVLink_command_long_message(255, 191, cmd, 0, p1, 0, 0, 0, 0, 0,
                                                           0))
-            ack = gcs.recv_match("COMMAND_ACK", 10.0, lambda m: m.command == cmd)
-            assert ack is not None and ack.result == 0, f"no ACK for command {cmd}"
-            assert (ack.get_srcSystem(), ack.get_srcComponent()) == (255, 191)
+            while True:
+                got = gcs.recv_match(("COMMAND_ACK", "STATUSTEXT"), 10.0)
+                assert got is not None, f"no ACK for command {cmd}"
+                if got.get_type() == "STATUSTEXT":
+                    if got.get_srcComponent() == 191:  # the daemon's own status line
+                        texts.append(got.text)
+                    continue
+                if got.command == cmd:
+                    break
+            assert got.result == 0
+            assert (got.get_srcSystem(), got.get_srcComponent()) == (255, 191)
 
         command(193, 0.0)  # MAV_CMD_DO_PAUSE_CONTINUE: pause
         time.sleep(0.5)
@@ -135,6 +144,7 @@ def test_a_ground_station_pauses_resumes_and_aborts_through_the_autopilot(
         time.sleep(0.5)
         command(185, 1.0)  # MAV_CMD_DO_FLIGHTTERMINATION: abort
         code = proc.wait(60)
+        assert "rovpilot: paused" in texts and "rovpilot: resumed" in texts, texts
     finally:
         if proc.poll() is None:
             proc.kill()

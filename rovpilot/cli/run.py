@@ -127,6 +127,7 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.runner import Daemon
     from rovpilot.daemon.vehicle_link import VehicleLink
+    from rovpilot.exceptions import RovpilotError
     from rovpilot.record import Recorder
     from rovpilot.record.loop import LoopRecorder
 
@@ -134,9 +135,13 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
     lockstep = (not args.realtime) if builtin else args.lockstep
     recorder = loop_rec = None
     if log is not None:
-        recorder = Recorder(log, overflow="block" if lockstep else "drop", metadata={
-            "mission": mission.name, "controller": args.controller, "vehicle": params.name,
-            "seed": str(args.seed), "source": "rovpilot run"})
+        try:
+            recorder = Recorder(log, overflow="block" if lockstep else "drop", metadata={
+                "mission": mission.name, "controller": args.controller,
+                "vehicle": params.name, "seed": str(args.seed), "source": "rovpilot run"})
+        except (RovpilotError, OSError) as exc:
+            print(f"rovpilot run: log {log}: {exc}", file=sys.stderr)
+            return ExitCode.USAGE
         stack.callback(recorder.close)
         loop_rec = LoopRecorder(recorder, controller=args.controller)
     url = args.connect
@@ -153,7 +158,12 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
             "--speedup", str(args.speedup)]
         if lockstep and recorder is not None:  # same time base: the truth beside our log
             sim_args += ["--truth-log", str(recorder.directory)]
-        child = spawn(sim_args, die_with_parent=True)
+        try:
+            child = spawn(sim_args, die_with_parent=True)
+        except (RuntimeError, TimeoutError) as exc:
+            print(f"rovpilot run: the built-in firmware_sim did not start: {exc}",
+                  file=sys.stderr)
+            return ExitCode.STARTUP
         stack.callback(child.stop)
         say(f"firmware_sim started (pid {child.process.pid}, " + (
             "lockstep" if lockstep else f"real time x{args.speedup:g}") + ")")

@@ -427,3 +427,16 @@ def test_doctor_reports_every_check_and_changes_nothing(start_sim, connect) -> N
                                  lambda m, n=n: m.param_id == f"SERVO{n}_FUNCTION") is not None
     code, out = doctor()
     assert code == 0 and out["ok"], out
+
+
+@pytest.mark.parametrize(("args", "code", "words"), [
+    (["--realtime", "--speedup", "0"], 3, "the built-in firmware_sim did not start"),
+    (["--rate", "0.1"], 2, "rate_hz: must be 1..400 Hz"),
+    (["--connect", "http://x"], 3, "expected tcp:HOST:PORT"),
+])
+def test_bad_run_arguments_give_one_line_and_a_code(args: list[str], code: int,
+                                                    words: str) -> None:
+    proc = subprocess.run([*RUN, str(DATA / "speed_z_0.15.toml"), "--log", "none",
+                           "--no-progress", *args], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == code, proc.stderr
+    assert words in proc.stderr and "Traceback" not in proc.stderr

@@ -4,8 +4,12 @@
 daemon), so their logs analyse the same way. firmware_sim records nothing: only an
 in-process run has ground truth (/sim/truth). ``step`` takes the loop's values (numpy
 arrays are copied by encoding) and the step's vehicle time in ns; the 3D-view topics
-(/vehicle/pose, /tf) go out at ``viz_period_s`` of log time; ``every`` records only every
-k-th step (long offline runs). Cost per step: ``rovpilot bench record`` (loop_step_us).
+(/vehicle/pose, /tf) go out at ``viz_period_s`` of log time, the static world -> ned
+transform every ``static_period_s`` and, latched, at the start of every file (as is the
+reference path), so each file of a run opens alone in a 3D panel; ``every`` records only
+every k-th step (long offline runs). Foxglove stamps (``timestamp``) carry the recorder's
+``time_offset_ns`` like the log times; ``t`` fields stay on the vehicle's clock.
+Cost per step: ``rovpilot bench record`` (loop_step_us).
 """
 
 from __future__ import annotations
@@ -69,12 +73,14 @@ class LoopRecorder:
     controller internals and timing on the contract's topics."""
 
     def __init__(self, recorder: Recorder, *, viz_period_s: float = 0.1, every: int = 1,
-                 controller: str = "") -> None:
+                 controller: str = "", static_period_s: float = 1.0) -> None:
         self.recorder = recorder
         self.every = max(int(every), 1)
         self.controller = controller
         self._viz_ns = int(viz_period_s * 1e9)
+        self._static_ns = int(static_period_s * 1e9)
         self._next_viz: int | None = None
+        self._next_static: int | None = None
         self._k = 0
 
     def step(
@@ -129,19 +135,26 @@ class LoopRecorder:
         pose = truth[0] if truth is not None else (estimate.eta if estimate is not None
                                                    else None)
         if pose is not None and (self._next_viz is None or t_ns >= self._next_viz):
-            if self._next_viz is None:
-                rec.write(tp.TF, t_ns, viz.ned_in_world(t_ns))
+            stamp = t_ns + rec.time_offset_ns
+            if self._next_static is None:
+                rec.latch(tp.TF, t_ns, viz.ned_in_world(stamp))
+                self._next_static = t_ns + self._static_ns
+            elif t_ns >= self._next_static:
+                rec.write(tp.TF, t_ns, viz.ned_in_world(stamp))
+                self._next_static = t_ns + self._static_ns
             self._next_viz = t_ns + self._viz_ns
-            rec.write(tp.VEHICLE_POSE, t_ns, viz.vehicle_pose(t_ns, pose))
-            rec.write(tp.TF, t_ns, viz.body_transform(t_ns, pose))
+            rec.write(tp.VEHICLE_POSE, t_ns, viz.vehicle_pose(stamp, pose))
+            rec.write(tp.TF, t_ns, viz.body_transform(stamp, pose))
 
     def mission(self, t_ns: int, name: str, text: str, spans: Iterable[Any], *, path: str = "",
                 t0: float = 0.0, reference_path: Sequence[Sequence[float]] | None = None,
                 roll: bool = True) -> None:
         """Mission start: roll to a new file, then /mission, /mission/segments (in messages of
         up to ``SEGMENTS_PER_MESSAGE`` spans, e.g. ``Trajectory.segment_spans()``), an
-        event, and (optionally) the reference path for the 3D view (NED poses)."""
+        event (/events and /log), and (optionally) the reference path for the 3D view (NED
+        poses), latched: repeated at the start of every later file."""
         rec = self.recorder
+        rec.unlatch(tp.REFERENCE_PATH)  # the previous mission's path ends here
         if roll:
             rec.roll()
         rec.write(tp.MISSION, t_ns, mission_message(name, text, path))
@@ -153,9 +166,10 @@ class LoopRecorder:
                 batch = []
         if batch:
             rec.write(tp.MISSION_SEGMENTS, t_ns, segments_message(t_ns, name, batch, t0))
-        rec.write(tp.EVENTS, t_ns, m.Event(t_ns * 1e-9, "mission_start", name))
+        self.event(t_ns, "mission_start", name)
         if reference_path is not None:
-            rec.write(tp.REFERENCE_PATH, t_ns, viz.path(t_ns, reference_path))
+            rec.latch(tp.REFERENCE_PATH, t_ns,
+                      viz.path(t_ns + rec.time_offset_ns, reference_path))
 
     def event(self, t_ns: int, kind: str, detail: str = "", level: str = "info") -> None:
         """An /events entry mirrored on /log (Foxglove's log panel)."""

@@ -34,7 +34,8 @@ class Message(msgspec.Struct, gc=False):
 class State(Message):
     """Vehicle state (estimate or simulator truth): NED pose ``eta``, body velocity ``nu``.
 
-    ``cov`` is the covariance diagonal [eta (6), nu (6)] when the estimator provides it.
+    ``cov`` is the covariance diagonal [eta (6), nu (6)] when the estimator provides it
+    (empty otherwise; None is accepted and omitted from the record, as in older logs).
     ``valid`` is False when the estimator cannot vouch for the state.
     """
 
@@ -42,7 +43,7 @@ class State(Message):
     t: float
     eta: Vector
     nu: Vector
-    cov: Vector | None = None
+    cov: Vector | None = msgspec.field(default_factory=list)
     valid: bool = True
 
 
@@ -281,7 +282,9 @@ class Time(msgspec.Struct, gc=False):
 
     @classmethod
     def from_ns(cls, ns: int) -> Time:
-        sec, nsec = divmod(int(ns), 1_000_000_000)
+        """From ns since the epoch; Foxglove times cannot be negative, so a negative
+        ``ns`` (e.g. a sample before the loop's time 0) is stamped 0."""
+        sec, nsec = divmod(max(int(ns), 0), 1_000_000_000)
         return cls(sec, nsec)
 
 

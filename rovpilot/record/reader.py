@@ -15,6 +15,7 @@ Rolled files (``run_0000.mcap``, ``run_0001.mcap``, ...) are read in order as on
 from __future__ import annotations
 
 import itertools
+import json
 import operator
 import os
 import struct
@@ -248,6 +249,20 @@ def _column_values(rows: Sequence[Any], col: _Column) -> FloatArray:
     return arr
 
 
+def decode_json(data: bytes, message_type: Any = None) -> Any:
+    """Decode one JSON payload (as ``message_type`` when given). The recorder writes NaN and
+    infinity as +-1e999, beyond msgspec's range: such payloads are parsed by ``json``
+    (which reads them as +-inf) and then converted."""
+    try:
+        return (msgspec.json.decode(data, type=message_type) if message_type is not None
+                else msgspec.json.decode(data))
+    except msgspec.ValidationError as exc:
+        if "out of range" not in str(exc):
+            raise
+    value = json.loads(data)
+    return value if message_type is None else msgspec.convert(value, message_type)
+
+
 class _TopicDecoder:
     """Decodes batches of one topic's JSON payloads into column arrays."""
 
@@ -260,11 +275,15 @@ class _TopicDecoder:
         row_type: Any = dict[str, Any]
         if cls is not None:
             row_type = _restricted_struct(cls, self.wanted)
+        self.row_type = row_type
         self.decoder = msgspec.json.Decoder(list[row_type])
         self.columns: list[_Column] | None = None
 
     def decode(self, payload: bytes) -> dict[str, FloatArray]:
-        rows = self.decoder.decode(payload)
+        try:
+            rows = self.decoder.decode(payload)
+        except msgspec.ValidationError:  # +-1e999 (a recorded NaN/inf): the slow way
+            rows = decode_json(payload, list[self.row_type])
         if not rows:
             return {}
         # columns come from the first row of each batch (a field empty or null at first,
@@ -491,8 +510,7 @@ class LogReader:
                     for schema, _ch, msg in reader.iter_messages(
                             topics=[topic], log_time_order=False):
                         cls = message_type or (type_for_schema(schema.name) if schema else None)
-                        obj = (msgspec.json.decode(msg.data, type=cls) if cls
-                               else msgspec.json.decode(msg.data))
+                        obj = decode_json(msg.data, cls)
                         out.append((msg.log_time, obj))
                 except Exception as exc:  # a truncated file: keep what came before the cut
                     if has_summary:

@@ -15,7 +15,19 @@ or when ``roll()`` is called (e.g. at each mission start). Files of one run are
 ``<prefix>_0000.mcap``, ``<prefix>_0001.mcap``, ... in one directory.
 
 Time is always given by the caller (log and publish times in ns); the writer thread uses a
-monotonic clock only for its flush timer.
+monotonic clock only for its flush timer. ``time_offset_ns`` is added to every log and
+publish time (and to the stamps the recorder makes): a real-time run on a monotonic clock
+passes the epoch's offset so Foxglove shows the real date; 0 keeps the caller's time.
+
+``latch(topic, log_time_ns, obj)`` records a message that every later file repeats at its
+start (restamped at that file's first log time): static transforms and the reference path,
+so any single file of a run opens on its own.
+
+JSON has no NaN or infinity and msgspec would write them as ``null``, which a ``number``
+field does not allow. A message holding one is written by ``finite_json`` instead: +inf
+and NaN as ``1e999``, -inf as ``-1e999`` (numbers beyond double range, which JSON parsers
+read as +-Infinity and the schema accepts), and the first such message of each topic gets
+a warning on ``/log`` naming the topic. ``None`` (an optional field left unset) is omitted.
 """
 
 from __future__ import annotations
@@ -24,6 +36,7 @@ import atexit
 import collections
 import contextlib
 import functools
+import math
 import os
 import threading
 import time
@@ -42,6 +55,9 @@ from rovpilot.record.schema import MESSAGE_ENCODING, SCHEMA_ENCODING, schema_byt
 LOG_TOPIC = "/log"
 FORMAT_VERSION = "rovpilot-record/1"
 _ROLL = object()  # queue sentinel: roll to the next file
+_LATCH = object()  # queue sentinel: (_LATCH, topic, key, log_time, obj or None)
+_POS_INF = msgspec.Raw(b"1e999")
+_NEG_INF = msgspec.Raw(b"-1e999")
 _BATCH = 64  # messages written between voluntary GIL releases (~0.5 ms)
 
 
@@ -54,6 +70,41 @@ def _enc_hook(obj: Any) -> Any:
     if tolist is not None:
         return tolist()
     raise NotImplementedError(f"cannot record objects of type {type(obj).__name__}")
+
+
+def _finite(value: Any) -> tuple[Any, bool]:
+    """``value`` (msgspec builtins) with non-finite floats as out-of-range JSON numbers and
+    None entries of objects dropped; and whether a non-finite float was found."""
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return value, False
+        return (_NEG_INF if value < 0 else _POS_INF), True
+    if isinstance(value, list):
+        pairs = [_finite(v) for v in value]
+        return [v for v, _ in pairs], any(f for _, f in pairs)
+    if isinstance(value, dict):
+        out, found = {}, False
+        for k, v in value.items():
+            if v is None:
+                continue
+            out[k], f = _finite(v)
+            found = found or f
+        return out, found
+    return value, False
+
+
+def finite_json(obj: Any) -> tuple[bytes, bool]:
+    """JSON of ``obj`` valid against its schema whatever floats it holds (module doc), and
+    whether it held a NaN or infinity."""
+    value, found = _finite(msgspec.to_builtins(obj, enc_hook=_enc_hook))
+    return msgspec.json.encode(value), found
+
+
+def _restamp(obj: Message, log_time_ns: int) -> Message:
+    """``obj`` with its Foxglove ``timestamp`` (if any) set to ``log_time_ns``."""
+    if isinstance(getattr(obj, "timestamp", None), Time):
+        return msgspec.structs.replace(obj, timestamp=Time.from_ns(log_time_ns))  # type: ignore[type-var]
+    return obj
 
 
 def _close_at_exit(ref: weakref.ref[Recorder]) -> None:
@@ -81,7 +132,8 @@ class Recorder:
     ``NAME.mcap`` (files ``NAME_NNNN.mcap`` beside it). Existing files are never overwritten
     (``FileExistsError`` names the file). ``roll_period_s`` of log time per file (None: no
     time-based roll); ``flush_period_s`` of wall time between chunk flushes; ``queue_size``
-    samples of buffering.
+    samples of buffering; ``time_offset_ns`` added to every log and publish time (e.g.
+    ``time.time_ns() - time.monotonic_ns()`` for a loop timed by the monotonic clock).
     """
 
     def __init__(
@@ -95,6 +147,7 @@ class Recorder:
         prefix: str = "run",
         metadata: dict[str, str] | None = None,
         chunk_size: int = 1024 * 1024,
+        time_offset_ns: int = 0,
     ) -> None:
         target = Path(path_or_dir)
         if target.suffix == ".mcap":
@@ -112,6 +165,9 @@ class Recorder:
         self._block = overflow == "block"
         self._metadata = dict(metadata or {})
         self._chunk_size = int(chunk_size)
+        self.time_offset_ns = int(time_offset_ns)
+        self._latched: dict[tuple[str, str], Message] = {}  # writer thread only
+        self._nonfinite_topics: set[str] = set()
         self._encoder = msgspec.json.Encoder(enc_hook=_enc_hook)
         self._queue: collections.deque[tuple[Any, ...]] = collections.deque()
         self._types: dict[str, type[Message]] = {}
@@ -168,13 +224,39 @@ class Recorder:
             if self._types.get(topic) is not cls:
                 self.register(topic, cls)
             data = self._encoder.encode(obj)
+            if b"null" in data:  # a NaN/inf written as null, or an unset optional field
+                data = self._finite(topic, log_time_ns, obj)
+        log_time_ns += self.time_offset_ns
         if (len(self._queue) >= self._queue_size and not self._wait_for_room()) \
                 or self.error is not None:
             self.dropped += 1
             return False
-        self._queue.append((topic, log_time_ns,
-                            log_time_ns if publish_time_ns is None else publish_time_ns, data))
+        self._queue.append((topic, log_time_ns, log_time_ns if publish_time_ns is None
+                            else publish_time_ns + self.time_offset_ns, data))
         return True
+
+    def _finite(self, topic: str, log_time_ns: int, obj: Message) -> bytes:
+        data, found = finite_json(obj)
+        if found and topic not in self._nonfinite_topics and topic != LOG_TOPIC:
+            self._nonfinite_topics.add(topic)
+            self.log("warning", f"{topic}: non-finite values (NaN or infinity) recorded as "
+                     "+-1e999 from here on", log_time_ns)
+        return data
+
+    def latch(self, topic: str, log_time_ns: int, obj: Message) -> None:
+        """Write ``obj`` now and again at the start of every later file (restamped), until
+        another message with the same topic and ``child_frame_id`` (or ``unlatch``)."""
+        if self._closing:
+            raise RecorderError(f"topic {topic}: recorder is closed")
+        if self._types.get(topic) is not type(obj):
+            self.register(topic, type(obj))
+        key = (topic, str(getattr(obj, "child_frame_id", "")))
+        self._queue.append((_LATCH, key, log_time_ns + self.time_offset_ns, obj))
+        self._wake.set()
+
+    def unlatch(self, topic: str) -> None:
+        """Stop repeating every latched message of ``topic`` in later files."""
+        self._queue.append((_LATCH, (topic, None), 0, None))
 
     def log(self, level: int | str, text: str, log_time_ns: int) -> bool:
         """Record a line on ``/log`` (foxglove.Log); level 1..5 or its name ("warning")."""
@@ -184,7 +266,8 @@ class Recorder:
             number = LOG_LEVELS.index(level.lower())
         else:
             number = int(level)
-        return self.write(LOG_TOPIC, log_time_ns, Log(Time.from_ns(log_time_ns), number, text))
+        stamp = Time.from_ns(log_time_ns + self.time_offset_ns)
+        return self.write(LOG_TOPIC, log_time_ns, Log(stamp, number, text))
 
     def roll(self) -> None:
         """Close the current file and continue in the next one (e.g. at a mission start)."""
@@ -266,21 +349,41 @@ class Recorder:
             item = queue.popleft()
             if item[0] is _ROLL:
                 self._finish_file("roll")
+            elif item[0] is _LATCH:
+                self._latch_item(*item[1:])
             else:
                 self._write_item(*item)
         self._room.set()
         time.sleep(0)  # hand the GIL to the control loop between batches
 
+    def _latch_item(self, key: tuple[str, str | None], log_time: int,
+                    obj: Message | None) -> None:
+        topic = key[0]
+        if obj is None:  # unlatch the topic
+            for k in [k for k in self._latched if k[0] == topic]:
+                del self._latched[k]
+            return
+        data, _ = finite_json(obj)
+        self._write_item(topic, log_time, log_time, data)  # before storing: no repeat
+        self._latched[(topic, str(key[1]))] = obj
+
     def _write_item(self, topic: str, log_time: int, publish_time: int, data: bytes) -> None:
         f = self._file
-        if f is None:
+        if f is None or (self._roll_ns is not None and f.first_log_time is not None
+                         and log_time - f.first_log_time >= self._roll_ns):
+            if f is not None:
+                self._finish_file("roll")
             f = self._open_next()
-        elif (self._roll_ns is not None and f.first_log_time is not None
-              and log_time - f.first_log_time >= self._roll_ns):
-            self._finish_file("roll")
-            f = self._open_next()
+            f.first_log_time = log_time
+            for (latched_topic, _), obj in self._latched.items():  # the file opens alone
+                self._add(f, latched_topic, log_time, log_time,
+                          finite_json(_restamp(obj, log_time))[0])
         if f.first_log_time is None:
             f.first_log_time = log_time
+        self._add(f, topic, log_time, publish_time, data)
+
+    def _add(self, f: _OpenFile, topic: str, log_time: int, publish_time: int,
+             data: bytes) -> None:
         channel = f.channels.get(topic)
         if channel is None:
             cls = self._types[topic]

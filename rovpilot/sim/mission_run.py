@@ -18,8 +18,6 @@ from typing import Any
 import numpy as np
 
 from rovpilot.mission import Mission
-from rovpilot.record import messages as msg
-from rovpilot.record import topics as tp
 from rovpilot.sim.closed_loop import ClosedLoop, RunResult, StepRecord
 from rovpilot.sim.sensor_suite import SensorSetup, SensorSuite
 from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
@@ -151,14 +149,13 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
     finally:
         t_end = collision.t if collision is not None else (
             result.duration if result is not None else 0.0)
-        if recorder is not None:
+        if recorder is not None and loop_rec is not None:  # /events and /log
             t_ns = round(t_end * 1e9)
             if collision is not None:
-                recorder.write(tp.EVENTS, t_ns, msg.Event(t_end, "collision", collision.detail))
+                loop_rec.event(t_ns, "collision", collision.detail, "error")
             elif result is not None and result.diverged:
-                recorder.write(tp.EVENTS, t_ns, msg.Event(t_end, "diverged",
-                                                          "position error beyond limit"))
-            recorder.write(tp.EVENTS, t_ns, msg.Event(t_end, "mission_end", mission.name))
+                loop_rec.event(t_ns, "diverged", "position error beyond limit", "error")
+            loop_rec.event(t_ns, "mission_end", mission.name)
             recorder.close()
     if progress is not None:
         progress(1.0)

@@ -136,7 +136,9 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
     if log is not None:
         recorder = Recorder(log, overflow="block" if lockstep else "drop", metadata={
             "mission": mission.name, "controller": args.controller, "vehicle": params.name,
-            "seed": str(args.seed), "source": "rovpilot run"})
+            "seed": str(args.seed), "source": "rovpilot run"},
+            # real time runs on the monotonic clock: stamp the log with the epoch's date
+            time_offset_ns=0 if lockstep else time.time_ns() - time.monotonic_ns())
         stack.callback(recorder.close)
         loop_rec = LoopRecorder(recorder, controller=args.controller)
     url = args.connect

@@ -53,6 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                    help="with --connect: the autopilot is firmware_sim in --lockstep")
     p.add_argument("--realtime", action="store_true",
                    help="built-in firmware_sim in real time instead of lockstep")
+    p.add_argument("--live", type=int, metavar="PORT", help="serve the log's channels live "
+                   "(Foxglove WebSocket on 127.0.0.1:PORT, 0 = any)")
     p.add_argument("--speedup", type=float, default=1.0,
                    help="built-in firmware_sim's speed-up with --realtime (default 1)")
     p.set_defaults(func=run)
@@ -133,12 +135,19 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
     say = _printer(args.json)
     lockstep = (not args.realtime) if builtin else args.lockstep
     recorder = loop_rec = None
+    live = None
+    if log is not None and args.live is not None:
+        from rovpilot.record.live import LiveServer
+
+        live = LiveServer(args.live)
+        stack.callback(live.close)
+        say(f"live view: {live.url} (Foxglove WebSocket)")
     if log is not None:
         recorder = Recorder(log, overflow="block" if lockstep else "drop", metadata={
             "mission": mission.name, "controller": args.controller, "vehicle": params.name,
             "seed": str(args.seed), "source": "rovpilot run"},
             # real time runs on the monotonic clock: stamp the log with the epoch's date
-            time_offset_ns=0 if lockstep else time.time_ns() - time.monotonic_ns())
+            time_offset_ns=0 if lockstep else time.time_ns() - time.monotonic_ns(), live=live)
         stack.callback(recorder.close)
         loop_rec = LoopRecorder(recorder, controller=args.controller)
     url = args.connect

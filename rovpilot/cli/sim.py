@@ -25,6 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--perturb", type=float, default=10.0, metavar="PCT",
                    help="model error of the simulated vehicle: added mass and damping +PCT %%, "
                         "mass +PCT/2 %% (default 10; 0 = exact model)")
+    p.add_argument("--live", type=int, metavar="PORT", help="serve the log's channels live "
+                   "(Foxglove WebSocket on 127.0.0.1:PORT, 0 = any) and fly in real time")
     p.add_argument("--estimator", choices=("sensors", "truth"), default="sensors",
                    help="sensors: IMU, attitude, depth and sonars through the navigator "
                         "(default); truth: perfect state")
@@ -79,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
             control_rate=args.control_rate, plant_rate=args.plant_rate,
             disturbance=disturbance, perturbation=perturbation, estimator=args.estimator,
             sensors=SensorSetup(sonars=sonars, dvl=args.dvl), duration=args.duration,
-            record_every=args.record_every)
+            record_every=args.record_every, live_port=args.live)
     except ValueError as exc:
         print(f"rovpilot sim: {exc}", file=sys.stderr)
         return 2

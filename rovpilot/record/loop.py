@@ -7,14 +7,17 @@ arrays are copied by encoding) and the step's vehicle time in ns; the 3D-view to
 (/vehicle/pose, /tf) go out at ``viz_period_s`` of log time, the static world -> ned
 transform every ``static_period_s`` and, latched, at the start of every file (as is the
 reference path), so each file of a run opens alone in a 3D panel; ``every`` records only
-every k-th step (long offline runs). Foxglove stamps (``timestamp``) carry the recorder's
-``time_offset_ns`` like the log times; ``t`` fields stay on the vehicle's clock.
+every k-th step (long offline runs); ``pace`` holds each step until its time has passed on
+the wall clock (an in-process simulation watched live). Foxglove stamps (``timestamp``)
+carry the recorder's ``time_offset_ns`` like the log times; ``t`` fields stay on the
+vehicle's clock.
 Cost per step: ``rovpilot bench record`` (loop_step_us).
 """
 
 from __future__ import annotations
 
 import hashlib
+import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -73,7 +76,8 @@ class LoopRecorder:
     controller internals and timing on the contract's topics."""
 
     def __init__(self, recorder: Recorder, *, viz_period_s: float = 0.1, every: int = 1,
-                 controller: str = "", static_period_s: float = 1.0) -> None:
+                 controller: str = "", static_period_s: float = 1.0,
+                 pace: bool = False) -> None:
         self.recorder = recorder
         self.every = max(int(every), 1)
         self.controller = controller
@@ -81,6 +85,8 @@ class LoopRecorder:
         self._static_ns = int(static_period_s * 1e9)
         self._next_viz: int | None = None
         self._next_static: int | None = None
+        self._pace = bool(pace)  # hold each step until its time on the wall clock (live sim)
+        self._pace_start: tuple[int, float] | None = None
         self._k = 0
 
     def step(
@@ -103,6 +109,8 @@ class LoopRecorder:
         ``internal_state()``; ``timing``: (period, jitter, telemetry_age, compute) in s,
         measured by the daemon (absent in process, where nothing is measured).
         """
+        if self._pace:
+            self._wait_until(t_ns)
         k, self._k = self._k, self._k + 1
         if k % self.every:
             return
@@ -145,6 +153,17 @@ class LoopRecorder:
             self._next_viz = t_ns + self._viz_ns
             rec.write(tp.VEHICLE_POSE, t_ns, viz.vehicle_pose(stamp, pose))
             rec.write(tp.TF, t_ns, viz.body_transform(stamp, pose))
+
+    def _wait_until(self, t_ns: int) -> None:
+        """Sleep until ``t_ns`` (relative to the first step) has passed on the wall clock, so
+        an in-process simulation runs in real time for a live viewer."""
+        now = time.monotonic()
+        if self._pace_start is None:
+            self._pace_start = (t_ns, now)
+            return
+        delay = (t_ns - self._pace_start[0]) * 1e-9 - (now - self._pace_start[1])
+        if delay > 0:
+            time.sleep(delay)
 
     def mission(self, t_ns: int, name: str, text: str, spans: Iterable[Any], *, path: str = "",
                 t0: float = 0.0, reference_path: Sequence[Sequence[float]] | None = None,

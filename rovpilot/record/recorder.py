@@ -133,7 +133,9 @@ class Recorder:
     (``FileExistsError`` names the file). ``roll_period_s`` of log time per file (None: no
     time-based roll); ``flush_period_s`` of wall time between chunk flushes; ``queue_size``
     samples of buffering; ``time_offset_ns`` added to every log and publish time (e.g.
-    ``time.time_ns() - time.monotonic_ns()`` for a loop timed by the monotonic clock).
+    ``time.time_ns() - time.monotonic_ns()`` for a loop timed by the monotonic clock);
+    ``live``: a ``rovpilot.record.live.LiveServer`` that gets every message written (from
+    the writer thread) and the latched ones again every flush period.
     """
 
     def __init__(
@@ -148,6 +150,7 @@ class Recorder:
         metadata: dict[str, str] | None = None,
         chunk_size: int = 1024 * 1024,
         time_offset_ns: int = 0,
+        live: Any = None,
     ) -> None:
         target = Path(path_or_dir)
         if target.suffix == ".mcap":
@@ -168,6 +171,8 @@ class Recorder:
         self.time_offset_ns = int(time_offset_ns)
         self._latched: dict[tuple[str, str], Message] = {}  # writer thread only
         self._nonfinite_topics: set[str] = set()
+        self.live = live
+        self.live_errors = 0
         self._encoder = msgspec.json.Encoder(enc_hook=_enc_hook)
         self._queue: collections.deque[tuple[Any, ...]] = collections.deque()
         self._types: dict[str, type[Message]] = {}
@@ -332,6 +337,7 @@ class Recorder:
                     self._report_drops()
                     if self._file is not None:
                         self._file.writer.flush()
+                    self._republish_latched()
                     next_flush = now + self._flush_period
             self._report_drops()
             self._finish_file("close")
@@ -395,9 +401,25 @@ class Recorder:
         seq = f.sequences.get(channel, 0)
         f.sequences[channel] = seq + 1
         f.writer.add_message(channel, log_time, data, publish_time, seq)
+        if self.live is not None:
+            self._publish(topic, log_time, data)
         f.written += 1
         self.written += 1
         self._last_log_time = log_time
+
+    def _publish(self, topic: str, log_time: int, data: bytes) -> None:
+        try:
+            self.live.publish(topic, self._types[topic], log_time, data)
+        except Exception:  # a viewer's trouble never stops the recording
+            self.live_errors += 1
+
+    def _republish_latched(self) -> None:
+        """Latched messages again for viewers that connected late (live only)."""
+        if self.live is None or not self._latched:
+            return
+        t = self._last_log_time
+        for (topic, _), obj in self._latched.items():
+            self._publish(topic, t, finite_json(_restamp(obj, t))[0])
 
     def _report_drops(self) -> None:
         dropped = self.dropped

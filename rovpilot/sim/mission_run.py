@@ -10,6 +10,7 @@ run as failed, with a ``collision`` event in the log (which still closes cleanly
 from __future__ import annotations
 
 import itertools
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +52,7 @@ class FlightOptions:
     sensors: SensorSetup = field(default_factory=SensorSetup)
     duration: float | None = None  # s; default: the mission's duration plus 5 s of hold
     record_every: int = 1
+    live_port: int | None = None  # serve the log live (Foxglove WebSocket) and fly in real time
 
 
 @dataclass
@@ -108,12 +110,18 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
 
     recorder = None
     loop_rec = None
+    live = None
     if log is not None:
+        if options.live_port is not None:
+            from rovpilot.record.live import LiveServer
+
+            live = LiveServer(options.live_port)
+            print(f"live view: {live.url} (Foxglove WebSocket)", file=sys.stderr)
         recorder = Recorder(log, overflow="block", metadata={
             "mission": mission.name, "controller": options.controller,
-            "vehicle": params.name, "seed": str(options.seed)})
+            "vehicle": params.name, "seed": str(options.seed)}, live=live)
         loop_rec = LoopRecorder(recorder, controller=options.controller,
-                                every=options.record_every)
+                                every=options.record_every, pace=live is not None)
         loop_rec.mission(0, mission.name, mission.text, trajectory.segment_spans(),
                          path=mission.source, reference_path=sample_path(trajectory),
                          roll=False)
@@ -157,6 +165,8 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
                 loop_rec.event(t_ns, "diverged", "position error beyond limit", "error")
             loop_rec.event(t_ns, "mission_end", mission.name)
             recorder.close()
+            if live is not None:
+                live.close()
     if progress is not None:
         progress(1.0)
     return FlightResult(

@@ -95,3 +95,81 @@ def test_port_in_use_is_a_clear_error() -> None:
             LiveServer(first.port)
     finally:
         first.close()
+
+
+SHORT_LINE = """
+format = 1
+name = "short-line"
+vehicle = "paper-rov"
+[tank]
+name = "cabin"
+[start]
+position = [4.0, 2.0, 3.0]
+heading = 0
+[[segment]]
+type = "line"
+to = [5.0, 2.0]
+speed = 0.5
+"""
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_sim_live_serves_the_run(tmp_path: Path) -> None:
+    """``rovpilot sim --live PORT`` flies in real time while a client watches its state."""
+    import threading
+
+    from rovpilot.cli import main
+
+    mission = tmp_path / "m.toml"
+    mission.write_text(SHORT_LINE)
+    port = _free_port()
+    codes: list[int] = []
+    sim = threading.Thread(target=lambda: codes.append(main([
+        "sim", str(mission), "--log", str(tmp_path / "log"), "--no-progress", "--json",
+        "--duration", "3", "--live", str(port)])))
+    t0 = time.monotonic()
+    sim.start()
+    try:
+        ws = None
+        deadline = time.monotonic() + 20
+        while ws is None:
+            try:
+                ws = ws_client.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL],
+                                       open_timeout=2)
+            except OSError:
+                assert time.monotonic() < deadline, "no live server"
+                time.sleep(0.05)
+        with ws:
+            channels: dict[str, int] = {}
+            while tp.TRUTH not in channels:
+                msg = json.loads(ws.recv(timeout=10))
+                if msg["op"] == "advertise":
+                    channels.update({c["topic"]: c["id"] for c in msg["channels"]})
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": 7, "channelId": channels[tp.TRUTH]}]}))
+            truth = []
+            while len(truth) < 10 or tp.VEHICLE_POSE not in channels:
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, str):  # channels advertised as they appear
+                    msg = json.loads(frame)
+                    if msg["op"] == "advertise":
+                        channels.update({c["topic"]: c["id"] for c in msg["channels"]})
+                else:
+                    op, sub, log_time = struct.unpack_from("<BIQ", frame)
+                    assert (op, sub) == (0x01, 7)
+                    truth.append((log_time, json.loads(frame[13:])))
+    finally:
+        sim.join(60)
+    assert codes == [0]
+    assert time.monotonic() - t0 > 2.5  # paced: 3 s of flight take 3 s
+    times = [lt for lt, _ in truth]
+    assert times == sorted(times) and all(abs(b["t"] * 1e9 - lt) < 1e3 for lt, b in truth)
+    assert all(len(b["eta"]) == 6 for _, b in truth)
+    assert {tp.ESTIMATE, tp.TF, tp.LOG, tp.VEHICLE_POSE} <= set(channels)

@@ -87,6 +87,7 @@ class LoopRecorder:
         self._next_static: int | None = None
         self._pace = bool(pace)  # hold each step until its time on the wall clock (live sim)
         self._pace_start: tuple[int, float] | None = None
+        self._last_event_ns = -(2**62)
         self._k = 0
 
     def step(
@@ -191,6 +192,10 @@ class LoopRecorder:
                       viz.path(t_ns + rec.time_offset_ns, reference_path))
 
     def event(self, t_ns: int, kind: str, detail: str = "", level: str = "info") -> None:
-        """An /events entry mirrored on /log (Foxglove's log panel)."""
-        self.recorder.write(tp.EVENTS, t_ns, m.Event(t_ns * 1e-9, kind, detail))
+        """An /events entry mirrored on /log (Foxglove's log panel). ``t`` is ``t_ns``; the
+        log time is never before the previous event's (clocks of events may lag each other:
+        a mission starts at its tick's time after start-up lines stamped at wall time)."""
+        log_ns = max(int(t_ns), self._last_event_ns)
+        self._last_event_ns = log_ns
+        self.recorder.write(tp.EVENTS, log_ns, m.Event(t_ns * 1e-9, kind, detail))
         self.recorder.log(level, f"{kind}: {detail}" if detail else kind, t_ns)

@@ -173,6 +173,7 @@ class Recorder:
         self._nonfinite_topics: set[str] = set()
         self.live = live
         self.live_errors = 0
+        self._last_line_ns = -(2**62)  # newest /log line written by log()
         self._encoder = msgspec.json.Encoder(enc_hook=_enc_hook)
         self._queue: collections.deque[tuple[Any, ...]] = collections.deque()
         self._types: dict[str, type[Message]] = {}
@@ -264,13 +265,18 @@ class Recorder:
         self._queue.append((_LATCH, (topic, None), 0, None))
 
     def log(self, level: int | str, text: str, log_time_ns: int) -> bool:
-        """Record a line on ``/log`` (foxglove.Log); level 1..5 or its name ("warning")."""
+        """Record a line on ``/log`` (foxglove.Log); level 1..5 or its name ("warning").
+
+        Lines keep their order in time: one stamped before the previous line (an event of a
+        clock that lags another's) is stamped at the previous line's time."""
         if isinstance(level, str):
             if level.lower() not in LOG_LEVELS[1:]:
                 raise ValueError(f"log level {level!r}: expected one of {LOG_LEVELS[1:]}")
             number = LOG_LEVELS.index(level.lower())
         else:
             number = int(level)
+        log_time_ns = max(int(log_time_ns), self._last_line_ns)
+        self._last_line_ns = log_time_ns
         stamp = Time.from_ns(log_time_ns + self.time_offset_ns)
         return self.write(LOG_TOPIC, log_time_ns, Log(stamp, number, text))
 

@@ -285,3 +285,22 @@ def test_time_offset_stamps_log_times_not_t(tmp_path: Path) -> None:
             assert stamp == lt, topic
         if topic == tp.ESTIMATE:
             assert body["t"] == pytest.approx(0.04) and lt == offset + 40 * MS
+
+
+def test_log_lines_keep_their_order(tmp_path: Path) -> None:
+    """An event stamped on a lagging clock (mission start at the tick's time after start-up
+    lines at wall time) does not make /log go back in time."""
+    from rovpilot.record.check import check_file
+
+    rec = Recorder(tmp_path)
+    loop = LoopRecorder(rec)
+    loop.event(10 * MS, "startup", "checks done")
+    loop.mission(8 * MS, "m", "m", [], roll=False)
+    rec.close()
+    _, msgs = _read(rec.paths[0])
+    times = [lt for t, _, lt, _ in msgs if t == tp.LOG]
+    assert times == [10 * MS, 10 * MS]
+    events = [(lt, b["t"]) for t, _, lt, b in msgs if t == tp.EVENTS]
+    assert events == [(10 * MS, 0.01), (10 * MS, 0.008)]  # t as given, log time in order
+    report = check_file(rec.paths[0], deep=True)
+    assert report.ok and not [f for f in report.findings if f.level == "error"]

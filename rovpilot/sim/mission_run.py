@@ -164,9 +164,11 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
             elif result is not None and result.diverged:
                 loop_rec.event(t_ns, "diverged", "position error beyond limit", "error")
             loop_rec.event(t_ns, "mission_end", mission.name)
-            recorder.close()
-            if live is not None:
-                live.close()
+            try:
+                recorder.close()
+            finally:
+                if live is not None:
+                    live.close()
     if progress is not None:
         progress(1.0)
     return FlightResult(

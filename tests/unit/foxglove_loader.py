@@ -11,7 +11,8 @@ checks:
   (no unions: ``anyOf``, ``type`` lists or a missing ``type`` are "Unsupported type");
   ``oneOf`` is accepted only as an enum of numeric ``const`` alternatives;
 - a string may only have ``contentEncoding`` base64;
-- an array has ``items`` with one such type (objects in it follow the object rules);
+- an array has ``items`` with one such type (objects in it follow the object rules; string
+  items without ``contentEncoding``; no arrays of arrays);
 - ``additionalProperties``, ``required`` and the like are not read.
 """
 
@@ -64,6 +65,9 @@ def _object(schema: dict[str, Any], type_name: str, path: list[str],
             items = field.get("items")
             item_kind = items.get("type") if isinstance(items, dict) else None
             if item_kind in SCALARS:
+                if item_kind == "string" and items.get("contentEncoding") is not None:
+                    raise UnsupportedSchemaError(
+                        f"Unsupported contentEncoding for array item {dotted}")
                 fields[dotted] = f"{item_kind}[]"
             elif item_kind == "object":
                 assert isinstance(items, dict)

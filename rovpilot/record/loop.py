@@ -1,16 +1,16 @@
 """Record a control loop's standard topics (docs/logging.md) with one call per step.
 
 ``rovpilot sim`` and the MAVLink daemon (``rovpilot run``) record through this, so their
-logs analyse the same way. Ground truth (/sim/truth) comes from an in-process run, or from
-firmware_sim's own ``--truth-log`` files beside a lockstep daemon log. ``step`` takes the
-loop's values (numpy arrays are copied by encoding) and the step's vehicle time in ns;
-the 3D-view topics (/vehicle/pose, /tf) go out at ``viz_period_s`` of log time, the static world -> ned
-transform every ``static_period_s`` and, latched, at the start of every file (as is the
-reference path), so each file of a run opens alone in a 3D panel; ``every`` records only
-every k-th step (long offline runs); ``pace`` holds each step until its time has passed on
-the wall clock (an in-process simulation watched live). Foxglove stamps (``timestamp``)
-carry the recorder's ``time_offset_ns`` like the log times; ``t`` fields stay on the
-vehicle's clock.
+logs analyse the same way. Ground truth (/sim/truth) comes from an in-process run, or
+from firmware_sim's own ``--truth-log`` files beside a lockstep daemon log. ``step``
+takes the loop's values (numpy arrays are copied by encoding) and the step's vehicle
+time in ns; the 3D-view topics (/vehicle/pose, /tf) go out at ``viz_period_s`` of log
+time, the static world -> ned transform every ``static_period_s`` and, latched, at the
+start of every file (as is the reference path), so each file of a run opens alone in a
+3D panel; ``every`` records only every k-th step (long offline runs); ``pace`` holds
+each step until its time has passed on the wall clock (an in-process simulation watched
+live). Foxglove stamps (``timestamp``) carry the recorder's ``time_offset_ns`` like the
+log times; ``t`` fields stay on the vehicle's clock.
 Cost per step: ``rovpilot bench record`` (loop_step_us).
 """
 

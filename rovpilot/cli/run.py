@@ -56,7 +56,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--live", type=int, metavar="PORT", help="serve the log's channels live "
                    "(Foxglove WebSocket on 127.0.0.1:PORT, 0 = any)")
     p.add_argument("--speedup", type=float, default=1.0,
-                   help="built-in firmware_sim's speed-up with --realtime (default 1)")
+                   help="built-in firmware_sim's speed-up with --realtime (default 1). The "
+                        "daemon keeps the wall clock, so its rate in vehicle time drops by X: "
+                        "for watching a run, not for judging one")
     p.set_defaults(func=run)
 
 

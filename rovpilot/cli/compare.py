@@ -10,6 +10,8 @@ import sys
 import time
 from typing import Any
 
+from rovpilot.cli.common import nonnegative_float, nonnegative_int, positive_float, positive_int
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the ``compare`` sub-command."""
@@ -22,16 +24,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("scenario", help="scenario name")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--markdown", action="store_true", help="print markdown tables")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
     p.add_argument("--gains", default=None,
                    help="gain preset name or TOML file (default: the scenario's, e.g. "
                         "tuned for paper-table2)")
     p.add_argument("--controllers", nargs="+", default=None, help="subset of controllers")
-    p.add_argument("--K", dest="K", nargs="+", type=float, default=None,
-                   help="disturbance levels (default: the scenario's)")
-    p.add_argument("--seeds", nargs="+", type=int, default=None,
+    p.add_argument("--K", dest="K", nargs="+", type=nonnegative_float, default=None,
+                   help="disturbance levels, >= 0 (default: the scenario's)")
+    p.add_argument("--seeds", nargs="+", type=nonnegative_int, default=None,
                    help="seeds (default: the scenario's held-out seeds)")
-    p.add_argument("--duration", type=float, default=None, help="override duration (s)")
+    p.add_argument("--duration", type=positive_float, default=None,
+                   help="override duration (s of vehicle time, > 0)")
     p.add_argument("--strict", action="store_true", help="exit 1 when the bar is missed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

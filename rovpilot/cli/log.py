@@ -1,4 +1,6 @@
-"""``rovpilot log check LOG.mcap [...]``: verify MCAP logs (exit 1 when something is wrong)."""
+"""``rovpilot log check LOG.mcap [...]``: verify MCAP logs (exit 1 when something is wrong,
+2 when a LOG is not there); ``rovpilot log info``: what a log holds (exit 2 for a missing or
+non-MCAP file, 1 for a damaged one)."""
 
 from __future__ import annotations
 
@@ -20,7 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     check.add_argument("--json", action="store_true", help="print one JSON object")
     check.set_defaults(func=run_check)
     info = sub.add_parser("info", help="topics, schemas, message counts, time span, metadata")
-    info.add_argument("paths", nargs="+", metavar="LOG")
+    info.add_argument("paths", nargs="+", metavar="LOG",
+                      help="MCAP files, run folders, run names (NAME.mcap) or a folder of "
+                           "run folders (its newest run)")
     info.set_defaults(func=run_info)
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
 
@@ -47,10 +51,12 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from rovpilot.cli.runs import resolve_runs
     from rovpilot.record.reader import LogReader, LogReadError
 
+    files = [f for run in resolve_runs(args.paths) for f in run]
     try:
-        reader = LogReader(args.paths)
+        reader = LogReader(files)
     except LogReadError as exc:
         print(f"rovpilot log info: {exc}", file=sys.stderr)
         return 1

@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+from rovpilot.cli.common import check_output_file, hms, number, plural
+
 
 def register(subparsers: Any) -> None:
     """Add ``mission`` and its sub-commands."""
@@ -13,22 +15,25 @@ def register(subparsers: Any) -> None:
         "mission", help="validate, show and plot mission files",
         description="Validate, show and plot mission files; print their JSON Schema.")
     sub = parser.add_subparsers(dest="mission_command", metavar="ACTION")
-    validate = sub.add_parser("validate", help="check mission files (exit 1 on any error)")
+    validate = sub.add_parser("validate", help="check mission files (exit 1 when any "
+                                                "file has an error)")
     validate.add_argument("files", nargs="+", metavar="FILE")
     validate.add_argument("--strict", action="store_true",
                           help="treat feasibility warnings as errors")
     validate.set_defaults(func=run_validate)
     show = sub.add_parser("show", help="segments, lengths, durations, speeds, feasibility")
     show.add_argument("file", metavar="FILE")
-    show.add_argument("--strict", action="store_true")
+    show.add_argument("--strict", action="store_true",
+                      help="treat feasibility warnings as errors (exit 2)")
     show.add_argument("--spans", action="store_true",
                       help="list every primitive span (can be long for wall runs)")
     show.set_defaults(func=run_show)
     plot = sub.add_parser("plot", help="top and side views of the path in the tank")
     plot.add_argument("file", metavar="FILE")
-    plot.add_argument("-o", "--output", required=True, metavar="PNG")
-    plot.add_argument("--points", type=int, default=20000,
-                      help="samples along the mission (default 20000)")
+    plot.add_argument("-o", "--output", required=True, metavar="FIG",
+                      help="figure to write: .png, .pdf or .svg (the directory must exist)")
+    plot.add_argument("--points", type=number(int, min_value=2, max_value=10_000_000),
+                      default=20000, help="samples along the mission (default 20000)")
     plot.set_defaults(func=run_plot)
     schema = sub.add_parser("schema", help="print the mission format's JSON Schema")
     schema.set_defaults(func=run_schema)
@@ -63,17 +68,13 @@ def run_validate(args: argparse.Namespace) -> int:
         for note in mission.notes:
             print(f"note: {path}: {note}")
         trajectory = mission.trajectory()
-        print(f"ok   {path}: {mission.name!r}, {len(mission.segments)} segments, "
-              f"{_duration(trajectory.duration)}, {len(mission.warnings)} warning(s)")
+        print(f"ok   {path}: {mission.name!r}, {plural(len(mission.segments), 'segment')}, "
+              f"{_duration(trajectory.duration)}, {plural(len(mission.warnings), 'warning')}")
     return 1 if failed else 0
 
 
 def _duration(seconds: float) -> str:
-    if seconds >= 3600.0:
-        return f"{seconds / 3600.0:.2f} h"
-    if seconds >= 120.0:
-        return f"{seconds / 60.0:.1f} min"
-    return f"{seconds:.1f} s"
+    return hms(seconds)
 
 
 def run_show(args: argparse.Namespace) -> int:
@@ -82,7 +83,7 @@ def run_show(args: argparse.Namespace) -> int:
 
     mission = _load(args.file, args.strict)
     if mission is None:
-        return 1
+        return 2
     trajectory = mission.trajectory()
     tank = mission.tank
     print(f"mission  {mission.name}  ({mission.source})")
@@ -95,7 +96,7 @@ def run_show(args: argparse.Namespace) -> int:
     x, y, z, _, _, yaw = mission.start
     print(f"start    ({x:g}, {y:g}, {z:g}) m, heading {_deg(yaw):.1f} deg")
     print(f"duration {_duration(trajectory.duration)} ({trajectory.duration:.1f} s), "
-          f"{trajectory.span_count} spans")
+          f"{plural(trajectory.span_count, 'span')}")
     print()
     header = f"{'segment':<24}{'kind':<10}{'spans':>7}{'length m':>11}{'time s':>11}" \
              f"{'speed m/s':>11}{'cruise s':>10}"
@@ -164,9 +165,10 @@ def run_plot(args: argparse.Namespace) -> int:
 
     from rovpilot.typedefs import Reference
 
+    output = check_output_file(args.output, "-o", ("png", "pdf", "svg"))
     mission = _load(args.file, False)
     if mission is None:
-        return 1
+        return 2
     trajectory = mission.trajectory()
     times = np.linspace(0.0, trajectory.duration, max(2, args.points))
     points = np.empty((len(times), 3))
@@ -177,13 +179,19 @@ def run_plot(args: argparse.Namespace) -> int:
     fig, (top, side) = plt.subplots(1, 2, figsize=(12, 5.5))
     top.add_patch(Rectangle((0, 0), tank.width, tank.length, fill=False, lw=1.5))
     top.plot(points[:, 1], points[:, 0], lw=0.8)
-    top.plot(points[0, 1], points[0, 0], "go", label="start")
-    top.plot(points[-1, 1], points[-1, 0], "rs", label="end")
+    # the start is a wide ring drawn over the end's small square: both stay visible when
+    # the path closes on itself
+    top.plot(points[-1, 1], points[-1, 0], "s", color="tab:red", ms=5, label="end", zorder=3)
+    top.plot(points[0, 1], points[0, 0], "o", mfc="none", mec="tab:green", mew=2, ms=12,
+             label="start", zorder=4)
     top.set(xlabel="y east (m)", ylabel="x north (m)", title="top view", aspect="equal",
             xlim=(-0.5, tank.width + 0.5), ylim=(-0.5, tank.length + 0.5))
     top.legend(loc="best")
     side.add_patch(Rectangle((0, 0), tank.length, tank.depth, fill=False, lw=1.5))
     side.plot(points[:, 0], points[:, 2], lw=0.8)
+    side.plot(points[-1, 0], points[-1, 2], "s", color="tab:red", ms=5, zorder=3)
+    side.plot(points[0, 0], points[0, 2], "o", mfc="none", mec="tab:green", mew=2, ms=12,
+              zorder=4)
     side.set(xlabel="x north (m)", ylabel="z depth (m)", title="side view",
              xlim=(-0.5, tank.length + 0.5), ylim=(tank.depth + 0.5, -0.5))
     if tank.length / tank.depth < 12:
@@ -191,9 +199,9 @@ def run_plot(args: argparse.Namespace) -> int:
     fig.suptitle(f"{mission.name} ({tank.name} {tank.length:g} x {tank.width:g} x "
                  f"{tank.depth:g} m, {_duration(trajectory.duration)})")
     fig.tight_layout()
-    fig.savefig(args.output, dpi=110)
+    fig.savefig(output, dpi=110)
     plt.close(fig)
-    print(f"wrote {args.output}")
+    print(f"wrote {output}")
     return 0
 
 

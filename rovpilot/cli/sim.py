@@ -4,10 +4,28 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
+from rovpilot.cli.common import (
+    UserError,
+    announce_compile,
+    check_log_target,
+    megabytes,
+    nonnegative_float,
+    number,
+    positive_float,
+    positive_int,
+    vehicle_time_bar,
+)
 from rovpilot.cli.flight_args import add_flight_arguments, default_log
+
+#: Default ``--record-every``: control topics at full rate (50 Hz).
+DEFAULT_RECORD_EVERY = 1
+#: Default ``--viz-period``: /vehicle/pose and /tf for Foxglove at 2 Hz of vehicle time.
+DEFAULT_VIZ_PERIOD_S = 0.5
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -19,12 +37,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                          json_help="print the analysis as one JSON object")
     p.add_argument("--disturbance", choices=("none", "gaussian", "paper"), default="gaussian",
                    help="gaussian: 2 N / 0.2 N m sigma held 1 s (default); paper: K*rand")
-    p.add_argument("--K", type=float, default=1.0, help="K of the paper's K*rand (default 1)")
-    p.add_argument("--current", type=float, nargs=3, metavar=("N", "E", "D"),
-                   default=(0.0, 0.0, 0.0), help="steady water current (m/s, NED)")
-    p.add_argument("--perturb", type=float, default=10.0, metavar="PCT",
+    p.add_argument("--K", type=nonnegative_float, default=1.0,
+                   help="K of the paper's K*rand, >= 0 (default 1)")
+    p.add_argument("--current", type=number(float, min_value=-3.0, max_value=3.0), nargs=3,
+                   metavar=("N", "E", "D"), default=(0.0, 0.0, 0.0),
+                   help="steady water current (m/s, NED, each -3 .. 3)")
+    p.add_argument("--perturb", type=number(float, min_value=-50.0, max_value=100.0),
+                   default=10.0, metavar="PCT",
                    help="model error of the simulated vehicle: added mass and damping +PCT %%, "
-                        "mass +PCT/2 %% (default 10; 0 = exact model)")
+                        "mass +PCT/2 %%, -50 .. 100 (default 10; 0 = exact model)")
     p.add_argument("--estimator", choices=("sensors", "truth"), default="sensors",
                    help="sensors: IMU, attitude, depth and sonars through the navigator "
                         "(default); truth: perfect state")
@@ -34,33 +55,46 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--no-dvl", dest="dvl", action="store_false",
                    help="fly without the DVL-like velocity source (IMU, depth and sonars only: "
                         "along-track position then drifts where no sonar reaches a wall)")
-    p.add_argument("--duration", type=float, help="seconds to fly (default: mission + 5 s)")
-    p.add_argument("--control-rate", type=float, default=50.0, help="Hz (default 50)")
-    p.add_argument("--plant-rate", type=float, default=200.0, help="Hz (default 200)")
-    p.add_argument("--record-every", type=int, default=1, metavar="N",
-                   help="record every N-th control step (long runs)")
+    p.add_argument("--duration", type=positive_float,
+                   help="seconds of vehicle time to fly, > 0 (default: mission + 5 s)")
+    p.add_argument("--control-rate", type=positive_float, default=50.0,
+                   help="control rate, Hz (default 50)")
+    p.add_argument("--plant-rate", type=positive_float, default=200.0,
+                   help="plant rate, Hz, a whole multiple of the control rate (default 200)")
+    p.add_argument("--record-every", type=positive_int, default=DEFAULT_RECORD_EVERY,
+                   metavar="N", help="record every N-th control step (default 1: full rate)")
+    p.add_argument("--viz-period", type=positive_float, default=DEFAULT_VIZ_PERIOD_S,
+                   metavar="S", help="seconds of vehicle time between /vehicle/pose and /tf "
+                                     f"messages for Foxglove (default {DEFAULT_VIZ_PERIOD_S:g})")
     p.set_defaults(func=run)
 
 
+def _check_rates(control_rate: float, plant_rate: float) -> None:
+    ratio = plant_rate / control_rate
+    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        raise UserError(f"--plant-rate {plant_rate:g} Hz must be a whole multiple of "
+                        f"--control-rate {control_rate:g} Hz (e.g. 200 and 50)")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Validate, fly, record, analyse."""
-    import json
-
-    from tqdm import tqdm
-
-    from rovpilot.analysis.run import analyze_run
-    from rovpilot.analysis.table import format_table, json_safe
-    from rovpilot.exceptions import ConfigError
+    """Validate, fly, record, analyse; 0 ok, 1 collision or divergence, 2 bad input."""
+    announce_compile(sys.stderr)  # before the imports: some kernels compile on import
     from rovpilot.mission import MissionError, load_mission
-    from rovpilot.sim.mission_run import FlightOptions, fly_mission
+    from rovpilot.sim.mission_run import FlightOptions
     from rovpilot.sim.sensor_suite import SensorSetup
     from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
 
+    _check_rates(args.control_rate, args.plant_rate)
+    if args.seed < 0:
+        raise UserError(f"--seed must be >= 0, got {args.seed}")
+    log_arg = None if args.log == "none" else args.log
+    if log_arg is not None:
+        check_log_target(log_arg)
     try:
         mission = load_mission(args.mission, strict=args.strict)
     except MissionError as exc:
         print(exc, file=sys.stderr)
-        return 1
+        return 2
     for warning in mission.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     sonars = tuple(s for s in args.sonars.split(",") if s and s != "none")
@@ -79,32 +113,56 @@ def run(args: argparse.Namespace) -> int:
             control_rate=args.control_rate, plant_rate=args.plant_rate,
             disturbance=disturbance, perturbation=perturbation, estimator=args.estimator,
             sensors=SensorSetup(sonars=sonars, dvl=args.dvl), duration=args.duration,
-            record_every=args.record_every)
+            record_every=args.record_every, viz_period_s=args.viz_period)
     except ValueError as exc:
-        print(f"rovpilot sim: {exc}", file=sys.stderr)
-        return 2
-    log = None if args.log == "none" else Path(args.log) if args.log else default_log(
-        mission.name, args.controller, args.seed)
+        raise UserError(str(exc)) from None
+    # --log none: record to a scratch directory for the same table, keep nothing
+    scratch = tempfile.TemporaryDirectory(prefix="rovpilot-sim-") if log_arg is None \
+        and args.log == "none" else None
+    log = Path(scratch.name) if scratch is not None else Path(log_arg) if log_arg \
+        else default_log(mission.name, args.controller, args.seed)
+    try:
+        return _fly(args, mission, options, log, keep=scratch is None)
+    finally:
+        if scratch is not None:
+            scratch.cleanup()
+
+
+def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, keep: bool) -> int:
+    """Fly, report the log and print the deviation table."""
+    import json
+
+    from rovpilot.analysis.run import analyze_run
+    from rovpilot.analysis.table import format_table, json_safe
+    from rovpilot.exceptions import ConfigError
+    from rovpilot.record.recorder import RecorderError
+    from rovpilot.sim.mission_run import fly_mission
+
+    if log.suffix == ".mcap":
+        print(f"recording to {log.parent / (log.stem + '_NNNN.mcap')} (parts numbered from "
+              "0000)", file=sys.stderr)
+    duration = args.duration if args.duration is not None else \
+        mission.trajectory().duration + 5.0
     print(f"flying {mission.name} ({mission.source}) with {args.controller}, vehicle "
           f"{options.vehicle or mission.vehicle}, seed {args.seed}, estimator "
           f"{args.estimator}, disturbance {args.disturbance}", file=sys.stderr)
-    bar = None if args.no_progress else tqdm(total=1000, unit="‰", file=sys.stderr,
-                                             desc="sim", leave=False)
+    bar = vehicle_time_bar(duration, "sim", not args.no_progress)
 
     def progress(fraction: float) -> None:
         if bar is not None:
-            bar.n = int(1000 * fraction)
-            bar.refresh()
+            bar.n = round(fraction * duration, 1)  # type: ignore[attr-defined]
+            bar.refresh()  # type: ignore[attr-defined]
 
     started = time.perf_counter()
     try:
         flight = fly_mission(mission, options, log, progress)
     except (ConfigError, ValueError) as exc:
-        print(f"rovpilot sim: {exc}", file=sys.stderr)
-        return 2
+        raise UserError(str(exc)) from None
+    except (RecorderError, OSError) as exc:
+        raise UserError(f"cannot record to {log}: {exc}") from None
     finally:
         if bar is not None:
-            bar.close()
+            bar.close()  # type: ignore[attr-defined]
     wall = time.perf_counter() - started
     print(f"flew {flight.duration:.1f} s of vehicle time in {wall:.1f} s of wall time "
           f"({flight.duration / max(wall, 1e-9):.0f}x real time)", file=sys.stderr)
@@ -112,15 +170,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"FAILED: {flight.collision}", file=sys.stderr)
     if flight.run is not None and flight.run.diverged:
         print(f"FAILED: diverged at t = {flight.run.diverged_at:.2f} s", file=sys.stderr)
+    failed = flight.collision is not None or (flight.run is not None and flight.run.diverged)
     if not flight.log_paths:
-        summary = flight.run.summary() if flight.run is not None else {}
-        print(json.dumps(json_safe(summary), indent=None if args.json else 2))
-        return 0 if flight.collision is None else 1
-    for path in flight.log_paths:
-        print(f"log: {path}", file=sys.stderr)
+        return 1 if failed else 0
+    if keep:
+        size = megabytes(flight.log_paths)
+        hours = max(flight.duration, 1e-9) / 3600.0
+        for path in flight.log_paths:
+            print(f"log: {path}", file=sys.stderr)
+        print(f"log size: {size:.1f} MB ({size / hours:.0f} MB per hour of vehicle time)",
+              file=sys.stderr)
     if flight.dropped:
         print(f"warning: the recorder dropped {flight.dropped} samples", file=sys.stderr)
     result, _ = analyze_run(flight.log_paths, progress=False)
     print(json.dumps(json_safe(result)) if args.json else format_table(result))
-    failed = flight.collision is not None or (flight.run is not None and flight.run.diverged)
     return 1 if failed else 0

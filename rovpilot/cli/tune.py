@@ -1,6 +1,7 @@
 """``rovpilot tune``: give every controller the same search budget on the tuning seeds
-of a scenario (``rovpilot.sim.tuning``) and write the best gains as a preset
-(by default the shipped ``rovpilot/control/presets/tuned.toml``)."""
+of a scenario (``rovpilot.sim.tuning``) and write the best gains as a preset: to ``--output``
+or to the user's config directory (``$XDG_CONFIG_HOME/rovpilot/gains/tuned.toml``), never
+into the installed package, whose presets are read-only."""
 
 from __future__ import annotations
 
@@ -9,6 +10,14 @@ import sys
 import time
 from pathlib import Path
 from typing import Any
+
+from rovpilot.cli.common import (
+    UserError,
+    check_output_file,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -19,14 +28,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                     "seeds for every controller; writes a gain preset (TOML).")
     p.add_argument("--scenario", default="paper-table2", help="scenario (default paper-table2)")
     p.add_argument("--controllers", nargs="+", default=None, help="subset of controllers")
-    p.add_argument("--budget", type=int, default=120,
+    p.add_argument("--budget", type=positive_int, default=120,
                    help="evaluations per controller (default 120)")
-    p.add_argument("--batch", type=int, default=4, help="candidates per generation (4)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the search (0)")
-    p.add_argument("--duration", type=float, default=None, help="override duration (s)")
+    p.add_argument("--batch", type=positive_int, default=4,
+                   help="candidates per generation (default 4)")
+    p.add_argument("--workers", type=positive_int, default=2,
+                   help="worker processes (default 2)")
+    p.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="random seed of the search (default 0)")
+    p.add_argument("--duration", type=positive_float, default=None,
+                   help="override duration (s)")
     p.add_argument("--output", type=Path, default=None,
-                   help="TOML to write (default: the shipped presets/tuned.toml)")
+                   help="TOML to write (default: tuned.toml in the user config directory, "
+                        "$XDG_CONFIG_HOME/rovpilot/gains/ or ~/.config/rovpilot/gains/); "
+                        "use it with --gains FILE")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --output file (the old one is kept as .bak)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -37,11 +54,43 @@ def _evaluate(job: tuple[Any, ...]) -> tuple[float, list[dict[str, Any]]]:
     return evaluate(job)
 
 
-def default_output() -> Path:
-    """The shipped tuned preset (package data)."""
-    from importlib import resources
+def config_dir() -> Path:
+    """The user's rovpilot gain folder: ``$XDG_CONFIG_HOME/rovpilot/gains`` (default
+    ``~/.config``)."""
+    import os
 
-    return Path(str(resources.files("rovpilot.control") / "presets" / "tuned.toml"))
+    base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
+    return Path(base) / "rovpilot" / "gains"
+
+
+def default_output() -> Path:
+    """Where ``tune`` writes without ``--output``: ``tuned.toml`` in ``config_dir()``."""
+    return config_dir() / "tuned.toml"
+
+
+def package_dir() -> Path:
+    """The installed rovpilot package (its presets are read-only)."""
+    import rovpilot
+
+    return Path(rovpilot.__file__).resolve().parent
+
+
+def check_target(path: Path, force: bool) -> Path:
+    """Refuse the package's own files and existing files (without ``force``); create the
+    config folder for the default target. Raises ``UserError``."""
+    resolved = path.expanduser().resolve()
+    if resolved.is_relative_to(package_dir()):
+        raise UserError(f"--output {path}: inside the installed rovpilot package; its "
+                        "presets are read-only - write elsewhere and pass --gains FILE")
+    if path == default_output():
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"cannot create {path.parent}: {exc.strerror or exc}") from None
+    check_output_file(path, "--output", ("toml",))
+    if path.exists() and not force:
+        raise UserError(f"--output {path} exists; --force replaces it (keeping a .bak)")
+    return path
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,11 +113,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     controllers = tuple(args.controllers or CONTROLLER_NAMES)
     unknown = [c for c in controllers if c not in CONTROLLER_NAMES]
-    if unknown or args.budget < 1:
-        print(f"rovpilot tune: bad controllers {unknown} or budget {args.budget}",
-              file=sys.stderr)
-        return 2
-    out_path = args.output or default_output()
+    if unknown:
+        raise UserError(f"unknown controllers {', '.join(unknown)}; known: "
+                        f"{', '.join(CONTROLLER_NAMES)}")
+    out_path = check_target(args.output or default_output(), args.force)
     total = args.budget * len(controllers)
     bar = tqdm(total=total, desc="tune", file=sys.stderr, disable=args.no_progress)
     start = time.perf_counter()
@@ -110,9 +158,13 @@ def run(args: argparse.Namespace) -> int:
     header = ("# Written by `rovpilot tune` - regenerate, do not edit by hand.\n"
               f"# Multipliers searched in log space on {scenario.tuning_start}.toml; "
               "see rovpilot/sim/tuning.py.\n")
+    if out_path.exists():
+        backup = out_path.with_suffix(out_path.suffix + ".bak")
+        out_path.replace(backup)
+        print(f"kept the previous {out_path.name} as {backup}", file=sys.stderr)
     out_path.write_text(header + tomli_w.dumps(doc), encoding="utf-8")
     for r in results:
         print(f"{r.controller:7s} {r.evaluations:4d} evaluations  objective "
               f"{r.start_score:8.3f} -> {r.best_score:8.3f}")
-    print(f"wrote {out_path} in {wall:.0f} s")
+    print(f"wrote {out_path} in {wall:.0f} s; use it with --gains {out_path}")
     return 0

@@ -53,6 +53,7 @@ class FlightOptions:
     sensors: SensorSetup = field(default_factory=SensorSetup)
     duration: float | None = None  # s; default: the mission's duration plus 5 s of hold
     record_every: int = 1
+    viz_period_s: float = 0.1  # s of vehicle time between /vehicle/pose, /tf messages
 
 
 @dataclass
@@ -115,7 +116,8 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
             "mission": mission.name, "controller": options.controller,
             "vehicle": params.name, "seed": str(options.seed)})
         loop_rec = LoopRecorder(recorder, controller=options.controller,
-                                every=options.record_every)
+                                every=options.record_every,
+                                viz_period_s=options.viz_period_s)
         loop_rec.mission(0, mission.name, mission.text, trajectory.segment_spans(),
                          path=mission.source, reference_path=sample_path(trajectory),
                          roll=False)

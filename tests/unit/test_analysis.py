@@ -159,7 +159,7 @@ def test_cli_json_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert {"checkpoints", "mse", "mae"} <= set(out)
     assert len(out["checkpoints"][0]["max_deviation"]) == 3
     assert sorted(p.name for p in plots.iterdir()) == ["error.png", "path.png", "speed.png"]
-    assert main(["analyze", str(tmp_path / "nothing.mcap"), "--no-progress"]) == 1
+    assert main(["analyze", str(tmp_path / "nothing.mcap"), "--no-progress"]) == 2
 
 
 def test_cli_table_subprocess(tmp_path: Path) -> None:

@@ -112,7 +112,8 @@ def test_empty_and_random_files(tmp_path, capsys, content):
     path = tmp_path / "junk.mcap"
     path.write_bytes(content)
     check, info, analyze, text = _tools(path, capsys)
-    assert (check, info, analyze) == (1, 1, 1)
+    # log check judges the file (FAILED: 1); info and analyze cannot use it (bad input: 2)
+    assert (check, info, analyze) == (1, 2, 2)
     assert "not an MCAP file" in text or "empty" in text
     assert "no /reference/state topic" not in text
 

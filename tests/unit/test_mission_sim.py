@@ -85,7 +85,7 @@ def test_invalid_mission_exits_nonzero(tmp_path: Path, capsys: pytest.CaptureFix
                                        ) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text(SHORT_LINE.replace("speed = 0.5", "speed = 3.0"))
-    assert main(["sim", str(bad), "--log", "none", "--no-progress"]) == 1
+    assert main(["sim", str(bad), "--log", "none", "--no-progress"]) == 2  # bad input
     err = capsys.readouterr().err
     assert "bad.toml" in err and "speed" in err
 
@@ -102,15 +102,17 @@ def test_wall_contact_geometry() -> None:
     assert wall_contact(tank, [5.0, 5.0, -0.5, 0, 0, 0], size) is None  # surfaced
 
 
-def test_sim_without_log_prints_the_loop_summary(short_line: Path,
-                                                 capsys: pytest.CaptureFixture[str]) -> None:
+def test_sim_without_log_prints_the_same_analysis(short_line: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["sim", str(short_line), "--log", "none", "--json", "--no-progress",
                  "--disturbance", "paper", "--K", "5", "--estimator", "truth",
                  "--perturb", "0", "--sonars", "none"])
     out = capsys.readouterr()
     assert code == 0, out.err
-    summary = json.loads(out.out)
-    assert not summary["diverged"] and max(summary["mae"]) < 0.05, summary
+    summary = json.loads(out.out)  # the analysis of `rovpilot analyze`, from a scratch log
+    assert {"checkpoints", "mse", "mae", "speed"} <= set(summary)
+    assert max(summary["mae"]) < 0.05, summary
+    assert "log:" not in out.err  # nothing kept
 
 
 def test_bad_options_are_reported(short_line: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from rovpilot.analysis.align import Aligner, Matched
+from rovpilot.analysis.chatter import ThrusterActivity
 from rovpilot.analysis.metrics import (
     CheckpointMax,
     Decimator,
@@ -106,6 +107,7 @@ def analyze_run(
     sat_thrusters = FlagFraction(tp.THRUSTER_COMMAND, "saturated")
     timing = TimingAccumulator(tp.TIMING)
     internals = ExtremesAccumulator(tp.CONTROL_INTERNAL, skip=("t", "saturated"))
+    activity = ThrusterActivity(tp.THRUSTER_COMMAND, start_s, end_s)
     n_act = counts.get(actual, 0)
     series = Series(checkpoint_times=[start_s + o for o in offsets],
                     segments=list(segments.segments) if segments else [])
@@ -128,7 +130,7 @@ def analyze_run(
             speed.add(m.t, seg, ref_vel, acc, v_ned)
         if keep_series:
             cols = {"t": m.t, "ref": ref_eta, "act": act_eta, "e": e, "segment": seg,
-                    "ref_speed": np.linalg.norm(ref_vel, axis=1)}
+                    "ref_speed": np.linalg.norm(ref_vel, axis=1), "ref_vel": ref_vel}
             if v_ned is not None:
                 cols["act_speed"] = np.linalg.norm(v_ned, axis=1)
             dec_track.add(**cols)
@@ -145,6 +147,7 @@ def analyze_run(
             sat_thrusters.add(batch)
             timing.add(batch)
             internals.add(batch)
+            activity.add(batch)
             if keep_series and batch.topic == tp.CONTROL_INTERNAL and len(batch):
                 dec_internal.add(t=batch.t, **{k: v for k, v in batch.fields.items()
                                              if k in PLOTTED_INTERNALS})
@@ -181,6 +184,7 @@ def analyze_run(
         "events": events,
         "timing": timing.result(),
         "controller_internals": internals.result(),
+        "thrusters": activity.result(),
         "estimate_error": None,
     }
     if result["saturation"] is not None:

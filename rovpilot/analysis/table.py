@@ -2,7 +2,22 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
+
+
+def hms(seconds: float) -> str:
+    """A duration for people: ``42.0 s``, ``12:05 min`` (m:ss) or ``2:07 h`` (h:mm)."""
+    if not math.isfinite(seconds):
+        return "-"
+    s = max(0.0, seconds)
+    if s < 120.0:
+        return f"{s:.1f} s"
+    if s < 3600.0:
+        m, sec = divmod(round(s), 60)
+        return f"{m}:{sec:02d} min"
+    h, m = divmod(round(s / 60.0), 60)
+    return f"{h}:{m:02d} h"
 
 
 def _f(v: float | None, fmt: str = "{:.4f}") -> str:

@@ -15,6 +15,8 @@ import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from rovpilot.analysis.table import hms as hms  # re-exported: durations for people
+
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -122,20 +124,6 @@ def check_log_target(path: str | os.PathLike[str], what: str = "--log") -> Path:
 def plural(n: int, word: str, many: str | None = None) -> str:
     """``1 segment``, ``2 segments``."""
     return f"{n} {word if n == 1 else (many or word + 's')}"
-
-
-def hms(seconds: float) -> str:
-    """A duration for people: ``42.0 s``, ``12:05 min`` (m:ss) or ``2:07 h`` (h:mm)."""
-    if not math.isfinite(seconds):
-        return "-"
-    s = max(0.0, seconds)
-    if s < 120.0:
-        return f"{s:.1f} s"
-    if s < 3600.0:
-        m, sec = divmod(round(s), 60)
-        return f"{m}:{sec:02d} min"
-    h, m = divmod(round(s / 60.0), 60)
-    return f"{h}:{m:02d} h"
 
 
 def megabytes(paths: Sequence[str | os.PathLike[str]]) -> float:

@@ -13,6 +13,7 @@ from rovpilot.cli.common import (
     UserError,
     announce_compile,
     check_log_target,
+    hms,
     megabytes,
     nonnegative_float,
     number,
@@ -22,8 +23,10 @@ from rovpilot.cli.common import (
 )
 from rovpilot.cli.flight_args import add_flight_arguments, default_log
 
-#: Default ``--record-every``: control topics at full rate (50 Hz).
-DEFAULT_RECORD_EVERY = 1
+#: Runs up to this long (s of vehicle time) record every control step by default.
+FULL_RATE_UP_TO_S = 2 * 3600.0
+#: ``--record-every`` for longer runs: every 10th step (5 Hz at 50 Hz control).
+LONG_RUN_RECORD_EVERY = 10
 #: Default ``--viz-period``: /vehicle/pose and /tf for Foxglove at 2 Hz of vehicle time.
 DEFAULT_VIZ_PERIOD_S = 0.5
 
@@ -61,12 +64,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                    help="control rate, Hz (default 50)")
     p.add_argument("--plant-rate", type=positive_float, default=200.0,
                    help="plant rate, Hz, a whole multiple of the control rate (default 200)")
-    p.add_argument("--record-every", type=positive_int, default=DEFAULT_RECORD_EVERY,
-                   metavar="N", help="record every N-th control step (default 1: full rate)")
+    p.add_argument("--record-every", type=_record_every, default=None, metavar="N",
+                   help="record every N-th control step (default: every step for runs up to "
+                        f"{FULL_RATE_UP_TO_S / 3600:g} h, about 250 MB per hour; every "
+                        f"{LONG_RUN_RECORD_EVERY}th for longer runs, about 25 MB per hour)")
     p.add_argument("--viz-period", type=positive_float, default=DEFAULT_VIZ_PERIOD_S,
                    metavar="S", help="seconds of vehicle time between /vehicle/pose and /tf "
                                      f"messages for Foxglove (default {DEFAULT_VIZ_PERIOD_S:g})")
     p.set_defaults(func=run)
+
+
+def _record_every(text: str) -> int:
+    return int(positive_int(text))
+
+
+def record_every_for(duration_s: float, given: int | None) -> int:
+    """``--record-every``: as given, else 1 up to ``FULL_RATE_UP_TO_S`` and
+    ``LONG_RUN_RECORD_EVERY`` beyond."""
+    if given is not None:
+        return given
+    return 1 if duration_s <= FULL_RATE_UP_TO_S else LONG_RUN_RECORD_EVERY
 
 
 def _check_rates(control_rate: float, plant_rate: float) -> None:
@@ -97,6 +114,13 @@ def run(args: argparse.Namespace) -> int:
         return 2
     for warning in mission.warnings:
         print(f"warning: {warning}", file=sys.stderr)
+    duration = args.duration if args.duration is not None else \
+        mission.trajectory().duration + 5.0
+    every = record_every_for(duration, args.record_every)
+    if args.record_every is None and every > 1 and args.log != "none":
+        print(f"recording every {every}th control step ({args.control_rate / every:g} Hz) "
+              f"for this {hms(duration)} run; --record-every 1 records every step",
+              file=sys.stderr)
     sonars = tuple(s for s in args.sonars.split(",") if s and s != "none")
     if args.disturbance == "paper":
         disturbance = DisturbanceConfig(mode="paper", K=args.K, current_ned=tuple(args.current))
@@ -113,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
             control_rate=args.control_rate, plant_rate=args.plant_rate,
             disturbance=disturbance, perturbation=perturbation, estimator=args.estimator,
             sensors=SensorSetup(sonars=sonars, dvl=args.dvl), duration=args.duration,
-            record_every=args.record_every, viz_period_s=args.viz_period)
+            record_every=every, viz_period_s=args.viz_period)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     # --log none: record to a scratch directory for the same table, keep nothing
@@ -122,13 +146,14 @@ def run(args: argparse.Namespace) -> int:
     log = Path(scratch.name) if scratch is not None else Path(log_arg) if log_arg \
         else default_log(mission.name, args.controller, args.seed)
     try:
-        return _fly(args, mission, options, log, keep=scratch is None)
+        return _fly(args, mission, options, log, duration, keep=scratch is None)
     finally:
         if scratch is not None:
             scratch.cleanup()
 
 
-def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, keep: bool) -> int:
+def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, duration: float,
+         keep: bool) -> int:
     """Fly, report the log and print the deviation table."""
     import json
 
@@ -141,8 +166,6 @@ def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, keep: 
     if log.suffix == ".mcap":
         print(f"recording to {log.parent / (log.stem + '_NNNN.mcap')} (parts numbered from "
               "0000)", file=sys.stderr)
-    duration = args.duration if args.duration is not None else \
-        mission.trajectory().duration + 5.0
     print(f"flying {mission.name} ({mission.source}) with {args.controller}, vehicle "
           f"{options.vehicle or mission.vehicle}, seed {args.seed}, estimator "
           f"{args.estimator}, disturbance {args.disturbance}", file=sys.stderr)

@@ -152,7 +152,7 @@ def path_figure(tr: dict[str, np.ndarray], result: dict[str, Any], ta: TimeAxis)
              label="start")
     _equal_view(top, [ref[:, 1], act[:, 1]], [ref[:, 0], act[:, 0]], 1.0)
     top.set(xlabel="y east (m)", ylabel="x north (m)", title="top view (equal scale)")
-    top.legend(fontsize=7, loc="best")
+    top.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     top.grid(True, lw=0.3)
     side = fig.add_subplot(grid[0, 1])
     dist_ref = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(ref[:, 0]),

@@ -31,8 +31,9 @@ def _f(v: float | None, fmt: str = "{:.4f}") -> str:
 def format_table(r: dict[str, Any]) -> str:
     """Readable tables: tracking error, checkpoints, paths, speed, saturation, timing."""
     out: list[str] = []
-    out.append(f"run: {len(r['files'])} file(s), {r['duration_s'] / 3600:.3f} h, "
-               f"{r['samples']} samples; actual = {r['actual_topic']}")
+    files = len(r["files"])
+    out.append(f"run: {files} file{'' if files == 1 else 's'}, {hms(r['duration_s'])} of "
+               f"vehicle time, {r['samples']} samples; actual = {r['actual_topic']}")
     for rec in r["recovered"]:
         out.append(f"recovered {rec['messages']} messages from {rec['path']} "
                    f"(no summary; stopped: {rec['stopped']})")
@@ -40,14 +41,16 @@ def format_table(r: dict[str, Any]) -> str:
     out.append(f"{'tracking error (ref - actual)':32s} {'x':>10s} {'y':>10s} {'z':>10s}")
     for key, label in (("mse", "MSE (m^2)"), ("mae", "MAE (m)"), ("max_deviation", "max (m)")):
         out.append(f"{label:32s} " + " ".join(f"{_f(v):>10s}" for v in r[key]))
-    out.append(f"{'angles MAE (rad) roll/pitch/yaw':32s} "
-               + " ".join(f"{_f(v):>10s}" for v in r["mae_angles"]))
+    out.append(f"{'angle error (deg)':32s} {'roll':>10s} {'pitch':>10s} {'yaw':>10s}")
+    out.append(f"{'MAE (deg)':32s} " + " ".join(
+        f"{_f(math.degrees(v), '{:.3f}'):>10s}" for v in r["mae_angles"]))
     out.append(f"max angle error: {_f(r['max_angle_error_deg'], '{:.3f}')} deg")
     out.append("")
-    out.append(f"{'checkpoint':32s} {'max |x|':>10s} {'max |y|':>10s} {'max |z|':>10s}")
+    out.append(f"{'checkpoint (time since start)':32s} {'max |x| m':>10s} {'max |y| m':>10s} "
+               f"{'max |z| m':>10s}")
     for c in r["checkpoints"]:
         note = "" if c["reached"] else "  (beyond the run)"
-        label = f"{c['hour']:.4g} h ({c['hour'] * 3600:.1f} s)"
+        label = hms(c["hour"] * 3600.0)
         out.append(f"{label:32s} " + " ".join(f"{_f(v):>10s}" for v in
                                              c["max_deviation"]) + note)
     out.append("")
@@ -56,11 +59,11 @@ def format_table(r: dict[str, Any]) -> str:
                f"along-track RMS {_f(at['rms'])} m, max {_f(at['max'])} m")
     if r["speed"]:
         out.append("")
-        out.append(f"{'segments':>8s} {'kind':>10s} {'v_set':>8s} {'v_mean':>8s} "
+        out.append(f"{'segments':>8s} {'kind':>10s} {'v_set m/s':>10s} {'v_mean m/s':>11s} "
                    f"{'error %':>8s} {'mean|e| %':>10s} {'samples':>9s}")
         for s in r["speed"]:
-            out.append(f"{s['segments']:>8d} {s['kind']:>10s} {s['v_set']:>8.3f} "
-                       f"{s['v_mean']:>8.3f} {100 * s['speed_error']:>8.2f} "
+            out.append(f"{s['segments']:>8d} {s['kind']:>10s} {s['v_set']:>10.3f} "
+                       f"{s['v_mean']:>11.3f} {100 * s['speed_error']:>8.2f} "
                        f"{100 * s['mean_abs_speed_error']:>10.2f} {s['samples']:>9d}")
     sat = r["saturation"]
     out.append("")
@@ -83,11 +86,19 @@ def format_table(r: dict[str, Any]) -> str:
         for name, v in internals.items():
             final = ", ".join(f"{x:.4g}" for x in v["final"][:6])
             out.append(f"  {name:20s} {v['min']:>11.4g} {v['max']:>11.4g}   [{final}]")
+    thr = r.get("thrusters")
+    if thr:
+        out.append("thrusters (T1..): saturated % " + " ".join(
+            f"{100 * v:.1f}" for v in thr["saturated_fraction"]) + "; mean |dPWM| us/step "
+            + " ".join(f"{v:.1f}" for v in thr["mean_abs_dpwm_us"]) + "; reversals/s "
+            + " ".join(f"{v:.1f}" for v in thr["reversals_per_s"]))
     est = r["estimate_error"]
     if est:
+        mae = est["mae"]
         out.append("estimate vs truth MAE: " + " ".join(
-            f"{n} {_f(v)}" for n, v in zip(("x", "y", "z", "roll", "pitch", "yaw"), est["mae"],
-                                           strict=True)))
+            f"{n} {_f(v)} m" for n, v in zip(("x", "y", "z"), mae[:3], strict=True)) + ", "
+            + " ".join(f"{n} {math.degrees(v):.3f} deg"
+                       for n, v in zip(("roll", "pitch", "yaw"), mae[3:], strict=True)))
     return "\n".join(out)
 
 

@@ -64,7 +64,7 @@ def run_validate(args: argparse.Namespace) -> int:
             print(f"FAIL {path}")
             continue
         for warning in mission.warnings:
-            print(f"warning: {warning}")
+            print(f"warning: {_clarify(warning)}")
         for note in mission.notes:
             print(f"note: {path}: {note}")
         trajectory = mission.trajectory()
@@ -116,14 +116,20 @@ def run_show(args: argparse.Namespace) -> int:
     if limits:
         print(f"feasibility: {mission.vehicle} maximum steady speeds (body axes)")
         for line in describe_limits(limits):
-            print(f"  {line}")
+            print(f"  {_clarify(line)}")
     for warning in mission.warnings:
-        print(f"warning: {warning}")
+        print(f"warning: {_clarify(warning)}")
     for note in mission.notes:
         print(f"note: {note}")
     if not mission.warnings:
         print("feasibility: every segment within the vehicle's steady speeds")
     return 0
+
+
+def _clarify(item: object) -> str:
+    """Say which current limits a speed: the supply's, not the water's."""
+    return (str(item).replace("limited by current", "limited by the supply current limit")
+            .replace("limited by thrust", "limited by thruster thrust"))
 
 
 def _deg(rad: float) -> float:

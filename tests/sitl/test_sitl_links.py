@@ -113,7 +113,7 @@ def test_without_a_key_unsigned_frames_are_fine(start_sim, connect):
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("mavproxy.py") is None
                     and not (Path(sys.executable).parent / "mavproxy.py").exists(),
-                    reason="MAVProxy not installed")
+                    reason="MAVProxy not installed (optional: pip install '.[gcs]')")
 def test_mavproxy_sees_the_vehicle_and_fetches_parameters(start_sim, tmp_path):
     sim = start_sim("--speedup", "2")
     exe = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")

@@ -187,14 +187,14 @@ def speed_figure(tr: dict[str, np.ndarray], result: dict[str, Any], ta: TimeAxis
 
     fig, ax = plt.subplots(figsize=(10, 4))
     th = ta(tr["t"])
-    ax.plot(th, tr["ref_speed"], lw=0.8, color="0.15", ls="--", label="reference speed")
     ax.plot(th, tr["act_speed"], lw=0.5, color="tab:orange", label="flown speed")
+    ax.plot(th, tr["ref_speed"], lw=0.8, color="0.15", ls="--", label="reference speed")
     for k, s in enumerate(result["speed"]):
         ax.axhline(s["v_set"], color="tab:green", lw=0.5, ls=":",
                    label="segment set speeds" if k == 0 else None)
     ax.set_xlabel(ta.label)
     ax.set_ylabel("speed over ground (m/s)")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3)
     ax.grid(True, lw=0.3)
     ax.set_title("speed", fontsize=10)
     return fig

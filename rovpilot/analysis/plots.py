@@ -173,7 +173,9 @@ def path_figure(tr: dict[str, np.ndarray], result: dict[str, Any], ta: TimeAxis)
     if info.get("rms") is not None:
         err.axhline(info["rms"] * scale, color="k", lw=0.6, ls="--",
                     label=f"RMS {info['rms'] * scale:.3g} {unit}")
-    err.set(xlabel=ta.label, ylabel=f"cross-track ({unit})", ylim=(0, None))
+    top_mm = float(np.nanmax(ct)) * scale if ct.size else 1.0
+    err.set(xlabel=ta.label, ylabel=f"cross-track ({unit})",
+            ylim=(0, max(top_mm, 1e-9) * 1.35))  # head room for the legend
     err.legend(fontsize=7, loc="upper right")
     err.grid(True, lw=0.3)
     fig.suptitle(f"path: reference and flown ({result['actual_topic']}); the paths overlap "

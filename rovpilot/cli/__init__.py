@@ -30,6 +30,9 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bench",
 )
 
+#: Commands that run the numba kernels (compiled on the first run, then cached).
+COMPILING_COMMANDS: frozenset[str] = frozenset({"run", "sim", "compare", "tune", "replay"})
+
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every available sub-command registered."""
@@ -51,9 +54,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    from rovpilot.cli.common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, UserError
+    from rovpilot.cli.common import (
+        EXIT_BROKEN_PIPE,
+        EXIT_INTERRUPTED,
+        UserError,
+        announce_compile,
+    )
 
     try:
+        if args.command in COMPILING_COMMANDS:
+            announce_compile(sys.stderr)  # before the imports: some kernels compile on import
         code = int(args.func(args) or 0)
         sys.stdout.flush()
         return code

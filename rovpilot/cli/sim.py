@@ -11,7 +11,6 @@ from typing import Any
 
 from rovpilot.cli.common import (
     UserError,
-    announce_compile,
     check_log_target,
     hms,
     megabytes,
@@ -95,7 +94,6 @@ def _check_rates(control_rate: float, plant_rate: float) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, fly, record, analyse; 0 ok, 1 collision or divergence, 2 bad input."""
-    announce_compile(sys.stderr)  # before the imports: some kernels compile on import
     from rovpilot.mission import MissionError, load_mission
     from rovpilot.sim.mission_run import FlightOptions
     from rovpilot.sim.sensor_suite import SensorSetup

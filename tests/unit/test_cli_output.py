@@ -104,3 +104,18 @@ def test_plots_of_a_flown_run(short: Path, tmp_path: Path,
     assert report.read_bytes()[:4] == b"\x89PNG"
     out = capsys.readouterr().out
     assert "reversals/s" in out  # chattering in the table too
+
+
+def test_first_run_says_it_compiles(monkeypatch: pytest.MonkeyPatch,
+                                    capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+
+    from rovpilot.cli import COMPILING_COMMANDS, common
+
+    assert {"run", "sim"} <= COMPILING_COMMANDS
+    monkeypatch.setattr(common, "kernels_cached", lambda: False)
+    common.announce_compile(sys.stderr)
+    assert "compiling kernels (first run only" in capsys.readouterr().err
+    monkeypatch.setattr(common, "kernels_cached", lambda: True)
+    common.announce_compile(sys.stderr)
+    assert capsys.readouterr().err == ""

@@ -13,6 +13,7 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from rovpilot import __version__
 
@@ -34,9 +35,17 @@ COMMAND_MODULES: tuple[str, ...] = (
 COMPILING_COMMANDS: frozenset[str] = frozenset({"run", "sim", "compare", "tune", "replay"})
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (``--help`` has the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (PROG --help ...)`` and exit 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every available sub-command registered."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="rovpilot",
         description="Autopilot, simulator and log analyser for aquaculture cleaning ROVs.",
     )

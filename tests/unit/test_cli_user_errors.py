@@ -58,6 +58,7 @@ def test_sim_refuses_bad_numbers_and_paths(args: list[str], words: list[str]) ->
         pytest.skip("needs Linux /proc as an unwritable directory")
     proc = rovpilot("sim", MISSION, "--no-progress", *args)
     assert_user_error(proc, 2, *words)
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr  # one line, no usage dump
     assert "flying" not in proc.stderr  # refused before any work started
     assert not Path(MISSING_DIR).exists()  # and no directory made at the filesystem root
 
@@ -173,6 +174,12 @@ def test_report_page_and_plots(tmp_path: Path, log: Path) -> None:
         assert out.read_bytes()[:4] in (b"\x89PNG", b"%PDF")
     assert_user_error(rovpilot("analyze", str(log), "--report", str(tmp_path / "r.doc")), 2,
                       "--report", "unknown format")
+
+
+def test_sitl_numbers_have_ranges() -> None:
+    proc = rovpilot("sitl", "--sysid", "300")
+    assert_user_error(proc, 2, "--sysid", "must be <= 255")
+    assert len(proc.stderr.strip().splitlines()) == 1
 
 
 def test_bench_help_reads_as_sentences() -> None:

@@ -75,13 +75,22 @@ def package_dir() -> Path:
     return Path(rovpilot.__file__).resolve().parent
 
 
+def is_source_checkout() -> bool:
+    """Whether rovpilot runs from a source checkout (``pyproject.toml`` beside the package),
+    where a maintainer may regenerate a shipped preset."""
+    return (package_dir().parent / "pyproject.toml").is_file()
+
+
 def check_target(path: Path, force: bool) -> Path:
-    """Refuse the package's own files and existing files (without ``force``); create the
-    config folder for the default target. Raises ``UserError``."""
+    """Refuse the package's own files (an installed package always; a source checkout
+    without ``force``) and existing files without ``force``; create the config folder for
+    the default target. Raises ``UserError``."""
     resolved = path.expanduser().resolve()
-    if resolved.is_relative_to(package_dir()):
+    if resolved.is_relative_to(package_dir()) and not (force and is_source_checkout()):
+        hint = " (in a source checkout, --force regenerates a shipped preset)" \
+            if is_source_checkout() else ""
         raise UserError(f"--output {path}: inside the installed rovpilot package; its "
-                        "presets are read-only - write elsewhere and pass --gains FILE")
+                        f"presets are read-only - write elsewhere and pass --gains FILE{hint}")
     if path == default_output():
         try:
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -157,6 +157,18 @@ def test_tune_never_writes_into_the_package(tmp_path: Path) -> None:
     assert taken.read_text() == "# mine\n"
 
 
+def test_tune_regenerates_a_shipped_preset_only_in_a_checkout_with_force() -> None:
+    from rovpilot.cli import tune
+    from rovpilot.cli.common import UserError
+
+    target = tune.package_dir() / "control" / "presets" / "zz-not-written.toml"
+    with pytest.raises(UserError, match="read-only"):
+        tune.check_target(target, force=False)
+    if tune.is_source_checkout():
+        assert tune.check_target(target, force=True) == target
+        assert not target.exists()  # checked, not written
+
+
 def test_tune_defaults_to_the_user_config_dir(monkeypatch: pytest.MonkeyPatch,
                                               tmp_path: Path) -> None:
     from rovpilot.cli import tune

@@ -69,6 +69,8 @@ nonnegative_int = number(int, min_value=0)
 
 
 def _writable_dir(directory: Path, what: str) -> None:
+    if str(directory) in ("", "."):
+        directory = Path.cwd()
     if not directory.exists():
         raise UserError(f"{what}: directory {directory} does not exist")
     if not directory.is_dir():

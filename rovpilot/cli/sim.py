@@ -12,6 +12,7 @@ from typing import Any
 from rovpilot.cli.common import (
     UserError,
     check_log_target,
+    check_output_dir,
     hms,
     megabytes,
     nonnegative_float,
@@ -105,6 +106,8 @@ def run(args: argparse.Namespace) -> int:
     log_arg = None if args.log == "none" else args.log
     if log_arg is not None:
         check_log_target(log_arg)
+    elif args.log is None:  # the default, logs/<run>/ under the current directory
+        check_output_dir("logs", "default log folder")
     try:
         mission = load_mission(args.mission, strict=args.strict)
     except MissionError as exc:

@@ -63,6 +63,13 @@ def test_sim_refuses_bad_numbers_and_paths(args: list[str], words: list[str]) ->
     assert not Path(MISSING_DIR).exists()  # and no directory made at the filesystem root
 
 
+def test_sim_default_log_folder_must_be_writable() -> None:
+    if not Path("/proc/self").exists():
+        pytest.skip("needs Linux /proc as an unwritable directory")
+    assert_user_error(rovpilot("sim", MISSION, cwd=Path("/proc")), 2, "default log folder",
+                      "/proc", "not writable")
+
+
 def test_compare_refuses_a_negative_duration() -> None:
     assert_user_error(rovpilot("compare", "paper-table2", "--duration", "-1"), 2,
                       "--duration", "must be > 0")

@@ -29,12 +29,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
 
 
+def _newest_runs(items: list[str]) -> list[str]:
+    """Folders of run folders (``logs/``) stand for their newest run; the rest as given."""
+    from pathlib import Path
+
+    from rovpilot.cli.common import UserError
+    from rovpilot.cli.runs import run_folders
+
+    out = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir() and not any(p.glob("*.mcap")):
+            folders = run_folders(p)
+            if not folders:
+                raise UserError(f"{p}: no MCAP files and no run folders in this directory")
+            if len(folders) > 1:
+                print(f"{p}: {len(folders)} run folders; checking the newest, "
+                      f"{folders[0].name}", file=sys.stderr)
+            item = str(folders[0])
+        out.append(item)
+    return out
+
+
 def run_check(args: argparse.Namespace) -> int:
     from rovpilot.record.check import check_file
     from rovpilot.record.reader import LogReadError, expand_run
 
     try:
-        paths = expand_run(args.paths)
+        paths = expand_run(_newest_runs(args.paths))
     except LogReadError as exc:
         print(f"rovpilot log check: {exc}", file=sys.stderr)
         return 2

@@ -134,9 +134,12 @@ def test_analyze_a_folder_of_run_folders(tmp_path: Path) -> None:
     proc = rovpilot("analyze", "--no-progress", "--all-runs", str(logs))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.index("b-new") < proc.stdout.index("a-old")
+    proc = rovpilot("log", "check", str(logs))
+    assert proc.returncode == 0 and "b-new" in proc.stdout and "a-old" not in proc.stdout
     empty = tmp_path / "nothing"
     empty.mkdir()
     assert_user_error(rovpilot("analyze", str(empty)), 2, "no MCAP files and no run folders")
+    assert_user_error(rovpilot("log", "check", str(empty)), 2, "no run folders")
 
 
 def test_a_closed_pipe_is_quiet() -> None:

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from rovpilot import __version__
 
@@ -31,10 +33,21 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bench",
 )
 
+#: Commands that run the numba kernels (compiled on the first run, then cached).
+COMPILING_COMMANDS: frozenset[str] = frozenset({"run", "sim", "compare", "tune", "replay"})
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (``--help`` has the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (PROG --help ...)`` and exit 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every available sub-command registered."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="rovpilot",
         description="Autopilot, simulator and log analyser for aquaculture cleaning ROVs.",
     )
@@ -52,11 +65,49 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from rovpilot.cli.common import (
+        EXIT_BROKEN_PIPE,
+        EXIT_INTERRUPTED,
+        UserError,
+        announce_compile,
+    )
+
     try:
-        return int(args.func(args) or 0)
+        if args.command in COMPILING_COMMANDS:
+            announce_compile(sys.stderr)  # before the imports: some kernels compile on import
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()
+        return code
+    except UserError as exc:
+        print(f"rovpilot {_command_name(args)}: {exc}", file=sys.stderr)
+        return exc.code
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # the reader went away (``| head``): stop quietly, as Unix tools do
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _command_name(args: argparse.Namespace) -> str:
+    """``log info``, ``mission plot``, ``sim``: the command as the user typed it."""
+    words = [args.command]
+    for key in ("log_command", "mission_command", "bench"):
+        value = getattr(args, key, None)
+        if isinstance(value, str):
+            words.append(value)
+    return " ".join(words)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

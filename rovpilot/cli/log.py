@@ -1,4 +1,6 @@
-"""``rovpilot log check LOG.mcap [...]``: verify MCAP logs (exit 1 when something is wrong)."""
+"""``rovpilot log check LOG.mcap [...]``: verify MCAP logs (exit 1 when something is wrong,
+2 when a LOG is not there); ``rovpilot log info``: what a log holds (exit 2 for a missing or
+non-MCAP file, 1 for a damaged one)."""
 
 from __future__ import annotations
 
@@ -20,9 +22,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     check.add_argument("--json", action="store_true", help="print one JSON object")
     check.set_defaults(func=run_check)
     info = sub.add_parser("info", help="topics, schemas, message counts, time span, metadata")
-    info.add_argument("paths", nargs="+", metavar="LOG")
+    info.add_argument("paths", nargs="+", metavar="LOG",
+                      help="MCAP files, run folders, run names (NAME.mcap) or a folder of "
+                           "run folders (its newest run)")
     info.set_defaults(func=run_info)
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
+
+
+def _newest_runs(items: list[str]) -> list[str]:
+    """Folders of run folders (``logs/``) stand for their newest run; the rest as given."""
+    from pathlib import Path
+
+    from rovpilot.cli.common import UserError
+    from rovpilot.cli.runs import run_folders
+
+    out = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir() and not any(p.glob("*.mcap")):
+            folders = run_folders(p)
+            if not folders:
+                raise UserError(f"{p}: no MCAP files and no run folders in this directory")
+            if len(folders) > 1:
+                print(f"{p}: {len(folders)} run folders; checking the newest, "
+                      f"{folders[0].name}", file=sys.stderr)
+            item = str(folders[0])
+        out.append(item)
+    return out
 
 
 def run_check(args: argparse.Namespace) -> int:
@@ -30,7 +56,7 @@ def run_check(args: argparse.Namespace) -> int:
     from rovpilot.record.reader import LogReadError, expand_run
 
     try:
-        paths = expand_run(args.paths)
+        paths = expand_run(_newest_runs(args.paths))
     except LogReadError as exc:
         print(f"rovpilot log check: {exc}", file=sys.stderr)
         return 2
@@ -47,10 +73,12 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from rovpilot.cli.runs import resolve_runs
     from rovpilot.record.reader import LogReader, LogReadError
 
+    files = [f for run in resolve_runs(args.paths) for f in run]
     try:
-        reader = LogReader(args.paths)
+        reader = LogReader(files)
     except LogReadError as exc:
         print(f"rovpilot log info: {exc}", file=sys.stderr)
         return 1

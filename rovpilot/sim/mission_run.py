@@ -52,6 +52,7 @@ class FlightOptions:
     sensors: SensorSetup = field(default_factory=SensorSetup)
     duration: float | None = None  # s; default: the mission's duration plus 5 s of hold
     record_every: int = 1
+    viz_period_s: float = 0.1  # s of vehicle time between /vehicle/pose, /tf messages
     live_port: int | None = None  # serve the log live (Foxglove WebSocket) and fly in real time
 
 
@@ -121,7 +122,8 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
             "mission": mission.name, "controller": options.controller,
             "vehicle": params.name, "seed": str(options.seed)}, live=live)
         loop_rec = LoopRecorder(recorder, controller=options.controller,
-                                every=options.record_every, pace=live is not None)
+                                every=options.record_every, pace=live is not None,
+                                viz_period_s=options.viz_period_s)
         loop_rec.mission(0, mission.name, mission.text, trajectory.segment_spans(),
                          path=mission.source, reference_path=sample_path(trajectory),
                          roll=False)

@@ -370,6 +370,7 @@ class Daemon:
             result.flown = plan.elapsed(self.driver.now() if self.lockstep else time.monotonic())
         result.stats = self.stats.summary()
         result.stats["overruns"] = self.driver.overruns
+        result.stats["reallocations"] = self.step.reallocations  # supply-voltage changes
         result.telemetry = {
             name: vars(c) for name, c in self.decoder.stats.by_type.items()}
         result.telemetry["foreign"] = self.decoder.stats.foreign

@@ -124,10 +124,3 @@ class ControlStep:
         self.controller.notify_saturation(flags)
         return StepOutput(t, ref, tau, thrust, pwm, flags, self.channels, scale,
                           float(res.scale))
-
-    def neutral(self, t: float) -> StepOutput:
-        """The all-stop output (1500 us on every channel) at time ``t`` (s)."""
-        n = len(self.channels)
-        return StepOutput(t, Reference(), np.zeros(6), np.zeros(n),
-                          np.full(n, esc.NEUTRAL_US, dtype=np.int64), np.zeros(n, dtype=bool),
-                          self.channels)

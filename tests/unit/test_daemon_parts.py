@@ -78,7 +78,6 @@ def test_control_step_gives_integer_pwm_on_the_preset_channels() -> None:
     back = esc.thrust_from_pulses(out.pwm, step.voltage)
     assert out.thrust is not None
     assert np.allclose(back, out.thrust, atol=0.6)
-    assert np.all(step.neutral(0.0).pwm == esc.NEUTRAL_US)
 
 
 def test_supply_limit_is_a_saturation_the_controller_sees() -> None:

@@ -3,12 +3,14 @@ through pyserial), and pause / resume while flying."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -29,6 +31,29 @@ def _world(tmp_path: Path) -> str:
     path = tmp_path / "world.toml"
     path.write_text(world_for(load_mission(MISSION)))
     return str(path)
+
+
+@contextlib.contextmanager
+def _daemon(*args: str) -> Iterator[subprocess.Popen[str]]:
+    """``rovpilot run ARGS`` until it is flying (stderr read up to that line); killed and
+    closed on the way out whatever happened."""
+    proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", *args, "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            if "rovpilot run: flying " in line:
+                break
+        else:
+            pytest.fail("the daemon never started flying")
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)
+        for stream in (proc.stdout, proc.stderr):
+            if stream:
+                stream.close()
 
 
 def _free_udp_port() -> int:
@@ -65,28 +90,12 @@ def test_sigusr1_pauses_and_sigusr2_resumes(tmp_path: Path) -> None:
     """While paused the reference holds still at rest; after resuming the mission carries
     on and still ends completed (the pause adds to the plan's length). In lockstep, so the
     pause lasts however much vehicle time passes in a wall second."""
-    proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", str(MISSION), "--log",
-                             str(tmp_path), "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stderr is not None
-        for line in proc.stderr:
-            if "flying sitl-z-0.15" in line:
-                break
-        else:
-            pytest.fail("the daemon never started flying")
+    with _daemon(str(MISSION), "--log", str(tmp_path)) as proc:
         time.sleep(1.0)  # into the depth run: moving down at 0.15 m/s
         proc.send_signal(signal.SIGUSR1)
         time.sleep(1.0)
         proc.send_signal(signal.SIGUSR2)
         code = proc.wait(120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
-        for stream in (proc.stdout, proc.stderr):
-            if stream:
-                stream.close()
     assert code == 0
     paths = sorted(str(p) for p in tmp_path.glob("run_*.mcap"))
     reader = LogReader(paths)
@@ -110,16 +119,8 @@ def test_a_ground_station_pauses_resumes_and_aborts_through_the_autopilot(
     from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
     sim = start_sim("--lockstep", "--world", _world(tmp_path))
-    proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", str(MISSION), "--connect",
-                             f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep", "--configure",
-                             "--anchor", "config", "--log", str(tmp_path / "log"),
-                             "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stderr is not None
-        for line in proc.stderr:
-            if "flying sitl-z-0.15" in line:
-                break
+    with _daemon(str(MISSION), "--connect", f"tcp:127.0.0.1:{sim.tcp_port}", "--lockstep",
+                 "--configure", "--anchor", "config", "--log", str(tmp_path / "log")) as proc:
         gcs = connect(sim, sysid=250, compid=190)
         texts: list[str] = []
 
@@ -145,13 +146,6 @@ def test_a_ground_station_pauses_resumes_and_aborts_through_the_autopilot(
         command(185, 1.0)  # MAV_CMD_DO_FLIGHTTERMINATION: abort
         code = proc.wait(60)
         assert "rovpilot: paused" in texts and "rovpilot: resumed" in texts, texts
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
-        for stream in (proc.stdout, proc.stderr):
-            if stream:
-                stream.close()
     assert code == 6  # stopped by the operator
     paths = sorted(str(p) for p in (tmp_path / "log").glob("run_*.mcap"))
     kinds = [(e.kind, e.detail) for _, e in LogReader(paths).read_messages("/events", m.Event)]

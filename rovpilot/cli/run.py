@@ -127,6 +127,7 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
          builtin: bool, stack: contextlib.ExitStack, json: Any) -> int:
     from rovpilot.analysis.run import analyze_run
     from rovpilot.analysis.table import format_table, json_safe
+    from rovpilot.cli.common import megabytes
     from rovpilot.control.gains import gains_for_vehicle
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.runner import Daemon
@@ -249,6 +250,10 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
                     loop.get("overruns", 0)))
         for path in summary["log"]:
             say(f"log: {path}")
+        if summary["log"]:
+            size = megabytes(summary["log"])
+            say(f"log size: {size:.1f} MB ({size / max(result.flown, 1e-9) * 3600:.0f} MB "
+                "per hour of vehicle time)")
         if analysis is not None:
             print(format_table(analysis))
     return int(code)

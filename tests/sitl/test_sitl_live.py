@@ -19,26 +19,10 @@ pytestmark = pytest.mark.sitl
 ws_client = pytest.importorskip("websockets.sync.client")
 
 RUN = [sys.executable, "-m", "rovpilot", "run"]
-SHORT = """
-format = 1
-name = "short-line"
-vehicle = "paper-rov"
-[tank]
-name = "cabin"
-[start]
-position = [10.0, 11.0, 1.0]
-heading = 0
-[[segment]]
-type = "line"
-to = [11.5, 11.0]
-speed = 0.5
-"""
-
-
 @pytest.fixture
-def mission(tmp_path: Path) -> Path:
+def mission(tmp_path: Path, line_mission) -> Path:
     path = tmp_path / "short.toml"
-    path.write_text(SHORT)
+    path.write_text(line_mission(to=(11.5, 11.0), start=(10.0, 11.0, 1.0)))
     return path
 
 

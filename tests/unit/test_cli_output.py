@@ -14,26 +14,11 @@ from rovpilot.cli.bench import first_sentence, format_value
 from rovpilot.cli.common import number, plural
 from rovpilot.cli.sim import LONG_RUN_RECORD_EVERY, record_every_for
 
-SHORT = """
-format = 1
-name = "short"
-vehicle = "paper-rov"
-[tank]
-name = "cabin"
-[start]
-position = [4.0, 2.0, 3.0]
-heading = 0
-[[segment]]
-type = "line"
-to = [6.0, 2.0]
-speed = 0.5
-"""
-
 
 @pytest.fixture()
-def short(tmp_path: Path) -> Path:
+def short(tmp_path: Path, line_mission) -> Path:
     path = tmp_path / "short.toml"
-    path.write_text(SHORT)
+    path.write_text(line_mission())
     return path
 
 

@@ -4,6 +4,7 @@ bad paths (collision, invalid mission)."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -15,31 +16,11 @@ from rovpilot.sim.mission_run import FlightOptions, fly_mission, wall_contact
 from rovpilot.vehicle.disturbance import DisturbanceConfig
 from rovpilot.world import cabin
 
-SHORT_LINE = """
-format = 1
-name = "short-line"
-vehicle = "paper-rov"
-[tank]
-name = "cabin"
-[defaults]
-accel = 0.2
-[start]
-position = [4.0, 2.0, 3.0]
-heading = 0
-[[segment]]
-type = "line"
-to = [10.0, 2.0]
-speed = 0.5
-[[segment]]
-type = "hold"
-duration = 3
-"""
-
 
 @pytest.fixture()
-def short_line(tmp_path: Path) -> Path:
+def short_line(tmp_path: Path, line_mission) -> Path:
     path = tmp_path / "short_line.toml"
-    path.write_text(SHORT_LINE)
+    path.write_text(line_mission(to=(10.0, 2.0), accel=0.2, hold=3))
     return path
 
 
@@ -81,10 +62,11 @@ def test_collision_ends_run_and_log_still_opens(short_line: Path, tmp_path: Path
     assert result["events"]["counts"]["collision"] == 1
 
 
-def test_invalid_mission_exits_nonzero(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+def test_invalid_mission_exits_nonzero(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                       line_mission: Callable[..., str]
                                        ) -> None:
     bad = tmp_path / "bad.toml"
-    bad.write_text(SHORT_LINE.replace("speed = 0.5", "speed = 3.0"))
+    bad.write_text(line_mission(to=(10.0, 2.0), accel=0.2, hold=3, speed=3.0))
     assert main(["sim", str(bad), "--log", "none", "--no-progress"]) == 2  # bad input
     err = capsys.readouterr().err
     assert "bad.toml" in err and "speed" in err

@@ -28,24 +28,6 @@ ROOT = Path(__file__).resolve().parents[2]
 OFFICIAL = ROOT / "tests" / "data" / "foxglove_schemas"
 MS = 1_000_000
 
-SHORT_LINE = """
-format = 1
-name = "short-line"
-vehicle = "paper-rov"
-[tank]
-name = "cabin"
-[defaults]
-accel = 0.2
-[start]
-position = [4.0, 2.0, 3.0]
-heading = 0
-[[segment]]
-type = "line"
-to = [6.0, 2.0]
-speed = 0.5
-"""
-
-
 def _official(schema_name: str) -> dict[str, Any]:
     data: dict[str, Any] = json.loads(
         (OFFICIAL / f"{schema_name.removeprefix('foxglove.')}.json").read_text())
@@ -65,12 +47,12 @@ def _read(path: Path) -> tuple[dict[str, dict[str, Any]], list[tuple[str, str, i
 
 
 @pytest.fixture(scope="module")
-def sim_log(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+def sim_log(tmp_path_factory: pytest.TempPathFactory, line_mission) -> list[Path]:
     from rovpilot.cli import main
 
     tmp = tmp_path_factory.mktemp("sim")
     mission = tmp / "short_line.toml"
-    mission.write_text(SHORT_LINE)
+    mission.write_text(line_mission(accel=0.2))
     code = main(["sim", str(mission), "--log", str(tmp / "log"), "--json", "--no-progress"])
     assert code == 0
     files = sorted((tmp / "log").glob("*.mcap"))

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import struct
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -97,22 +98,6 @@ def test_port_in_use_is_a_clear_error() -> None:
         first.close()
 
 
-SHORT_LINE = """
-format = 1
-name = "short-line"
-vehicle = "paper-rov"
-[tank]
-name = "cabin"
-[start]
-position = [4.0, 2.0, 3.0]
-heading = 0
-[[segment]]
-type = "line"
-to = [5.0, 2.0]
-speed = 0.5
-"""
-
-
 def _free_port() -> int:
     import socket
 
@@ -121,14 +106,14 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def test_sim_live_serves_the_run(tmp_path: Path) -> None:
+def test_sim_live_serves_the_run(tmp_path: Path, line_mission: Callable[..., str]) -> None:
     """``rovpilot sim --live PORT`` flies in real time while a client watches its state."""
     import threading
 
     from rovpilot.cli import main
 
     mission = tmp_path / "m.toml"
-    mission.write_text(SHORT_LINE)
+    mission.write_text(line_mission(to=(5.0, 2.0)))
     port = _free_port()
     codes: list[int] = []
     sim = threading.Thread(target=lambda: codes.append(main([

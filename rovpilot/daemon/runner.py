@@ -27,6 +27,7 @@ from rovpilot.daemon import startup
 from rovpilot.daemon.clock import LockstepDriver, RealtimeDriver, Tick
 from rovpilot.daemon.exceptions import DaemonError, ExitCode, LinkLostError, StartupError
 from rovpilot.daemon.settings import DaemonSettings
+from rovpilot.daemon.stats import LoopStats
 from rovpilot.daemon.supervisor import Failsafe, Supervisor
 from rovpilot.daemon.vehicle_link import MAV_STATE_ACTIVE, MAV_STATE_CRITICAL, VehicleLink
 from rovpilot.estimation import Navigator
@@ -71,35 +72,6 @@ class StopFlyingError(DaemonError):
         self.kind = kind
         self.detail = detail
         super().__init__(f"{kind}: {detail}")
-
-
-@dataclass
-class LoopStats:
-    """Per-period measurements (s) of the running loop."""
-
-    compute: list[float] = field(default_factory=list)
-    jitter: list[float] = field(default_factory=list)
-    age: list[float] = field(default_factory=list)
-    period: list[float] = field(default_factory=list)
-    record: list[float] = field(default_factory=list)
-    total: list[float] = field(default_factory=list)
-    latency: list[float] = field(default_factory=list)
-    flight_wall: float = 0.0
-
-    def summary(self) -> dict[str, Any]:
-        """p50 / p99 / max per quantity (ms), the count of periods and the wall time (s)
-        the flight took. ``compute``: pending telemetry read and decoded -> override sent;
-        ``record``: the recorder's share; ``total``: the two, the whole period's work;
-        ``latency``: newest ATTITUDE received -> override sent."""
-        out: dict[str, Any] = {"periods": len(self.compute),
-                               "flight_wall_s": self.flight_wall}
-        for name in ("compute", "jitter", "age", "period", "record", "total", "latency"):
-            values = np.abs(np.asarray(getattr(self, name), dtype=float))
-            if values.size:
-                out[name + "_ms"] = {"p50": float(np.percentile(values, 50) * 1e3),
-                                     "p99": float(np.percentile(values, 99) * 1e3),
-                                     "max": float(values.max() * 1e3)}
-        return out
 
 
 @dataclass
@@ -573,16 +545,16 @@ class Daemon:
         period = tick.wall - prev.wall if prev is not None else self.s.period
         jitter = tick.t - tick.scheduled
         age = t - self.supervisor.last.get("attitude", t)
-        st.compute.append(compute)
-        st.jitter.append(jitter)
-        st.age.append(age)
+        st.add("compute", compute)
+        st.add("jitter", jitter)
+        st.add("age", age)
         if prev is not None:
-            st.period.append(period)
+            st.add("period", period)
         if math.isfinite(self._attitude_wall):
-            st.latency.append(sent_wall - self._attitude_wall)
+            st.add("latency", sent_wall - self._attitude_wall)
             self._attitude_wall = math.nan
         if self.rec is None:
-            st.total.append(compute)
+            st.add("total", compute)
             return
         r0 = time.perf_counter()
         self.rec.step(round(t * 1e9), reference=out.reference, estimate=est, tau=out.tau,
@@ -590,8 +562,8 @@ class Daemon:
                       internal=self.controller.internal_state(),
                       timing=(period, jitter, age, compute))
         spent = time.perf_counter() - r0
-        st.record.append(spent)
-        st.total.append(compute + spent)
+        st.add("record", spent)
+        st.add("total", compute + spent)
 
 
 def failsafe_code(fs: Failsafe) -> ExitCode:

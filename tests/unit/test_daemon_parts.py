@@ -367,3 +367,32 @@ def test_any_value_in_a_settings_file_gives_a_clean_error_or_settings(key, value
             assert str(path) in str(exc) and f"daemon.{key}" in str(exc)
         else:
             assert isinstance(s, DaemonSettings)
+
+
+@given(st.lists(st.floats(1e-6, 0.5), min_size=1, max_size=400))
+def test_loop_stats_percentiles_in_constant_memory(values: list[float]) -> None:
+    """Log bins give each percentile to within a bin (2.3 %) of the exact one, the max
+    exactly, whatever the number of periods."""
+    from rovpilot.daemon.stats import Histogram
+
+    h = Histogram()
+    for v in values:
+        h.add(-v if len(values) % 2 else v)  # magnitudes: the sign of jitter does not count
+    exact = np.sort(values)
+    assert h.n == len(values) and h.max == exact[-1]
+    for q in (50, 99):
+        want = exact[max(int(np.ceil(q / 100 * len(values))) - 1, 0)]  # the value at that rank
+        assert want <= h.percentile(q) <= min(want * 10 ** 0.01 * 1.000001, exact[-1])
+
+
+def test_loop_stats_summary() -> None:
+    from rovpilot.daemon.stats import LoopStats
+
+    s = LoopStats()
+    assert s.summary() == {"periods": 0, "flight_wall_s": 0.0}
+    for _ in range(1000):
+        s.add("compute", 0.001)
+    out = s.summary()
+    assert out["periods"] == 1000
+    assert out["compute_ms"] == {"p50": pytest.approx(1.0), "p99": pytest.approx(1.0),
+                                 "max": pytest.approx(1.0)}

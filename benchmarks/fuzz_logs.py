@@ -12,11 +12,12 @@ than the undamaged file's (silently wrong), beside the clean failures.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from fuzz_report import report
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,20 +33,13 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as folder:
         outcome = campaign(args.flips, args.seed, Path(folder))
     wall = time.perf_counter() - t0
-    counts = {k: v for k, v in vars(outcome).items() if k != "examples"}
-    counts["wall_s"] = round(wall, 1)
-    if args.json:
-        print(json.dumps(counts))
-    else:
-        print(f"log fuzz (seed {args.seed}): {outcome.tried} damaged files tried, "
-              f"{outcome.clean_failures} clean analyze failures, {outcome.tracebacks} "
-              f"tracebacks, {outcome.exit_zero_unreadable} exit-0 on unreadable, "
-              f"{outcome.wrongly_accepted} wrongly accepted in {wall:.0f} s")
-    if args.show:
-        for example in outcome.examples:
-            print("----", example, sep="\n")
     bad = outcome.tracebacks + outcome.exit_zero_unreadable + outcome.wrongly_accepted
-    return 1 if bad else 0
+    return report(outcome, wall,
+                  f"log fuzz (seed {args.seed}): {outcome.tried} damaged files tried, "
+                  f"{outcome.clean_failures} clean analyze failures, {outcome.tracebacks} "
+                  f"tracebacks, {outcome.exit_zero_unreadable} exit-0 on unreadable, "
+                  f"{outcome.wrongly_accepted} wrongly accepted in {wall:.0f} s", bad,
+                  as_json=args.json, show=args.show)
 
 
 if __name__ == "__main__":

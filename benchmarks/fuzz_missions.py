@@ -13,11 +13,12 @@ are not ``file[:line]: field: reason``.
 from __future__ import annotations
 
 import argparse
-import json
 import random
 import sys
 import time
 from pathlib import Path
+
+from fuzz_report import report
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,21 +40,14 @@ def main(argv: list[str] | None = None) -> int:
                        strict=False):
         check_text(text, outcome)
     wall = time.perf_counter() - t0
-    counts = {k: v for k, v in vars(outcome).items() if k != "examples"}
-    counts["wall_s"] = round(wall, 1)
-    if args.json:
-        print(json.dumps(counts))
-    else:
-        print(f"mission fuzz (seed {args.seed}): {outcome.tried} files tried, "
-              f"{outcome.accepted} accepted, {outcome.rejected} rejected cleanly, "
-              f"{outcome.tracebacks} tracebacks, {outcome.hangs} hangs, "
-              f"{outcome.wrongly_accepted} wrongly accepted, {outcome.bad_messages} "
-              f"badly formed messages in {wall:.0f} s")
-    if args.show:
-        for example in outcome.examples:
-            print("----", example, sep="\n")
     bad = outcome.tracebacks + outcome.hangs + outcome.wrongly_accepted + outcome.bad_messages
-    return 1 if bad else 0
+    return report(outcome, wall,
+                  f"mission fuzz (seed {args.seed}): {outcome.tried} files tried, "
+                  f"{outcome.accepted} accepted, {outcome.rejected} rejected cleanly, "
+                  f"{outcome.tracebacks} tracebacks, {outcome.hangs} hangs, "
+                  f"{outcome.wrongly_accepted} wrongly accepted, {outcome.bad_messages} "
+                  f"badly formed messages in {wall:.0f} s", bad,
+                  as_json=args.json, show=args.show)
 
 
 if __name__ == "__main__":

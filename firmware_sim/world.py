@@ -39,6 +39,7 @@ from rovpilot.sensors import (
     RangefinderConfig,
 )
 from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
+from rovpilot.vehicle.loader import toml_error_line
 from rovpilot.world import Tank, cabin, named_tank
 
 T = TypeVar("T")
@@ -97,7 +98,7 @@ def loads_world(text: str, source: str = "<string>") -> WorldConfig:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(source, "<toml>", str(exc), getattr(exc, "lineno", None)) from None
+        raise ConfigError(source, "<toml>", str(exc), toml_error_line(exc)) from None
     _unknown(data, _TOP_KEYS, source, "")
     kwargs: dict[str, Any] = {"source": source}
     kwargs["tank"] = _tank(data.get("tank", {}), source)

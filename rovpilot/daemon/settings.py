@@ -134,6 +134,7 @@ def load_settings(path: str | Path, **overrides: Any) -> DaemonSettings:
     """Settings from the ``[daemon]`` table of a TOML file, then ``overrides``; raises
     ConfigError(file, field, reason, line)."""
     from rovpilot.mission.locate import LineLocator
+    from rovpilot.vehicle.loader import toml_error_line
 
     source = str(path)
     try:
@@ -144,8 +145,7 @@ def load_settings(path: str | Path, **overrides: Any) -> DaemonSettings:
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(source, "-", f"not valid TOML: {exc}",
-                          getattr(exc, "lineno", None)) from exc
+        raise ConfigError(source, "-", f"not valid TOML: {exc}", toml_error_line(exc)) from exc
     locate = LineLocator(text)
     try:
         return _settings(doc, source, overrides)

@@ -20,6 +20,7 @@ from rovpilot.mission.locate import LineLocator
 from rovpilot.mission.parse import DocumentChecker, build_segments, resolve_defaults, short_repr
 from rovpilot.mission.schema import FORMAT_VERSION, TABLES
 from rovpilot.mission.validate import check_geometry
+from rovpilot.vehicle.loader import toml_error_line
 from rovpilot.world import Tank, named_tank
 
 
@@ -58,10 +59,7 @@ def loads_mission(text: str, source: str = "<string>", *, strict: bool = False
         raise MissionError([MissionIssue(source, "toml", None, "nested too deeply to read "
                                          "(arrays or tables inside each other)")]) from exc
     except tomllib.TOMLDecodeError as exc:
-        line = getattr(exc, "lineno", None)  # Python >= 3.14; older: only in the message
-        found = re.search(r"\(at line (\d+), column \d+\)", str(exc))
-        if line is None and found:
-            line = int(found.group(1))
+        line = toml_error_line(exc)
         reason = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)", "", str(exc))
         raise MissionError([MissionIssue(source, "toml", line,
                                          f"TOML syntax error: {reason}")]) from exc

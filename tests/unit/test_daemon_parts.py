@@ -396,3 +396,21 @@ def test_loop_stats_summary() -> None:
     assert out["periods"] == 1000
     assert out["compute_ms"] == {"p50": pytest.approx(1.0), "p99": pytest.approx(1.0),
                                  "max": pytest.approx(1.0)}
+
+
+def test_config_and_doctor_bad_inputs_are_one_line(tmp_path, capsys) -> None:
+    from rovpilot.cli import main
+
+    assert main(["config", "check", str(tmp_path / "missing.toml")]) == 2
+    assert "missing.toml: -: cannot read" in capsys.readouterr().err
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[daemon\n")
+    assert main(["config", "check", str(broken)]) == 2
+    assert "broken.toml:1: -: not valid TOML" in capsys.readouterr().err
+    assert main(["doctor", "--connect", "http://x"]) == 3
+    assert "expected tcp:HOST:PORT" in capsys.readouterr().err
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # nobody listens there
+    assert main(["doctor", "--connect", f"tcp:127.0.0.1:{port}"]) == 3
+    assert "cannot connect" in capsys.readouterr().err

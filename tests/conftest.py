@@ -36,3 +36,10 @@ def line_mission() -> Callable[..., str]:
     """``line_mission(to=..., start=..., speed=..., accel=..., hold=...)``: the text of a
     short one-line mission (see ``_line_mission``)."""
     return _line_mission
+
+
+@pytest.fixture(autouse=True)
+def _no_user_configuration(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Tests never read the machine's rovpilot configuration (~/.config, /etc): commands
+    run with their defaults unless a test passes --config or sets ROVPILOT_CONFIG."""
+    monkeypatch.setenv("ROVPILOT_CONFIG", "none")

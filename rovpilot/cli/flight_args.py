@@ -9,10 +9,15 @@ from pathlib import Path
 
 
 def add_flight_arguments(p: argparse.ArgumentParser, *, seed_help: str,
-                         json_help: str) -> None:
-    """The mission positional and the shared options."""
-    p.add_argument("mission", help="mission file (TOML)")
-    p.add_argument("--controller", default="mdsmac",
+                         json_help: str, mission_optional: bool = False) -> None:
+    """The mission positional and the shared options. ``mission_optional``: the mission
+    may be left out (``run --idle``) and the controller defaults to None (the
+    configuration file's, else mdsmac)."""
+    if mission_optional:
+        p.add_argument("mission", nargs="?", help="mission file (TOML); none with --idle")
+    else:
+        p.add_argument("mission", help="mission file (TOML)")
+    p.add_argument("--controller", default=None if mission_optional else "mdsmac",
                    help="mdsmac, atsmc, ntsmc, smc or pid (default mdsmac)")
     p.add_argument("--gains", help="gain preset name or TOML file (default: the vehicle's "
                                    "own preset if there is one, else 'default')")

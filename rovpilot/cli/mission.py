@@ -1,4 +1,5 @@
-"""``rovpilot mission``: validate, show, plot mission files and print their JSON Schema."""
+"""``rovpilot mission``: validate, show, plot mission files and print their JSON Schema
+(the vehicle-side actions are in ``mission_remote``)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,11 @@ from rovpilot.cli.common import check_output_file, hms, number, plural
 def register(subparsers: Any) -> None:
     """Add ``mission`` and its sub-commands."""
     parser = subparsers.add_parser(
-        "mission", help="validate, show and plot mission files",
-        description="Validate, show and plot mission files; print their JSON Schema.")
+        "mission", help="validate, show and plot mission files; upload and start them on "
+                        "a vehicle",
+        description="Validate, show and plot mission files; print their JSON Schema; "
+                    "upload, list, start, pause, resume and abort missions on a vehicle "
+                    "running `rovpilot run --idle` (--connect URL).")
     sub = parser.add_subparsers(dest="mission_command", metavar="ACTION")
     validate = sub.add_parser("validate", help="check mission files (exit 1 when any "
                                                 "file has an error)")
@@ -37,6 +41,9 @@ def register(subparsers: Any) -> None:
     plot.set_defaults(func=run_plot)
     schema = sub.add_parser("schema", help="print the mission format's JSON Schema")
     schema.set_defaults(func=run_schema)
+    from rovpilot.cli import mission_remote
+
+    mission_remote.register(sub)
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
 
 

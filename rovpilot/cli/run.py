@@ -28,11 +28,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                     "firmware_sim in lockstep unless --connect is given)")
     add_flight_arguments(p, seed_help="seed of the built-in firmware_sim's disturbance and "
                                       "sensor noise",
-                         json_help="print the result as one JSON object")
+                         json_help="print the result as one JSON object",
+                         mission_optional=True)
+    p.add_argument("--idle", action="store_true",
+                   help="the service: keep the link, serve the mission library over MAVLink "
+                        "FTP and fly each mission a MAV_CMD_MISSION_START names, until "
+                        "SIGTERM (docs/daemon.md)")
+    p.add_argument("--mission-dir", metavar="DIR",
+                   help="--idle: the mission library (default: the configuration's)")
+    p.add_argument("--log-dir", metavar="DIR",
+                   help="--idle: where run folders go (default: the configuration's)")
     p.add_argument("--connect", metavar="URL",
                    help="autopilot connection: tcp:HOST:PORT, udpin:HOST:PORT, "
                         "udpout:HOST:PORT, /dev/DEVICE[,BAUD] (default: start firmware_sim)")
-    p.add_argument("--config", metavar="FILE", help="daemon settings ([daemon] table, TOML)")
+    p.add_argument("--config", metavar="FILE",
+                   help="configuration file (TOML: [daemon], [service]); default: "
+                        "$ROVPILOT_CONFIG, ~/.config/rovpilot/rovpilot.toml, "
+                        "/etc/rovpilot/rovpilot.toml, the first that exists")
     p.add_argument("--system-id", type=int, help="our MAVLink system id (default 255)")
     p.add_argument("--component-id", type=int, help="our component id (default 191)")
     p.add_argument("--rate", type=float, help="control rate, Hz (default 50)")
@@ -67,9 +79,14 @@ def world_for(mission: Any) -> str:
     DVL, a port-looking sonar, and the disturbance and model error ``rovpilot sim`` uses."""
     import math
 
-    t = mission.tank
-    x, y, z = (float(v) for v in mission.start[:3])
-    yaw = math.degrees(float(mission.start[5]))
+    return world_text(mission.tank, tuple(float(v) for v in mission.start[:3]),
+                      math.degrees(float(mission.start[5])))
+
+
+def world_text(t: Any, position: tuple[float, ...], yaw: float) -> str:
+    """The built-in firmware_sim's world: tank ``t``, start ``position`` (m, NED) and
+    heading ``yaw`` (deg), a DVL, a port sonar, disturbance and model error."""
+    x, y, z = position
     return "\n".join([
         "# made by rovpilot run for the built-in firmware_sim",
         f"[tank]\nlength = {t.length!r}\nwidth = {t.width!r}\ndepth = {t.depth!r}",
@@ -84,15 +101,47 @@ def world_for(mission: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate, start up, fly, stop safely, analyse."""
+    """Validate, start up, fly, stop safely, analyse (or, with ``--idle``, the service)."""
+    import dataclasses
     import json
 
     from rovpilot.daemon.exceptions import ExitCode
-    from rovpilot.daemon.settings import DaemonSettings, load_settings
+    from rovpilot.daemon.settings import find_config, load_config
     from rovpilot.exceptions import ConfigError
     from rovpilot.mission import MissionError, load_mission
     from rovpilot.vehicle import load_vehicle
 
+    daemon_overrides: dict[str, Any] = {
+        "system_id": args.system_id, "component_id": args.component_id,
+        "rate_hz": args.rate, "configure": args.configure,
+        "set_gcs_sysid": args.set_gcs_sysid, "arm": args.arm, "bump_test": args.bump_test,
+        "anchor": args.anchor, "on_failsafe": args.on_failsafe}
+    service_overrides = {"connect": args.connect, "vehicle": args.vehicle,
+                         "controller": args.controller, "gains": args.gains,
+                         "mission_dir": args.mission_dir, "log_dir": args.log_dir}
+    try:
+        config = load_config(find_config(args.config), daemon=daemon_overrides,
+                             service=service_overrides)
+    except ConfigError as exc:
+        print(f"rovpilot run: {exc}", file=sys.stderr)
+        return ExitCode.USAGE
+    if config.source and not args.json:
+        print(f"rovpilot run: configuration {config.source}", file=sys.stderr)
+    builtin = not config.service.connect
+    if builtin:  # firmware_sim: we may configure it, and its local frame is the tank frame
+        config = dataclasses.replace(config, daemon=dataclasses.replace(
+            config.daemon, configure=True, anchor=args.anchor or "config"))
+    if args.idle:
+        if args.mission:
+            print("rovpilot run: --idle takes no mission file: missions come from the "
+                  "library (rovpilot mission upload)", file=sys.stderr)
+            return ExitCode.USAGE
+        with contextlib.ExitStack() as stack:
+            return _idle(args, config, stack)
+    if not args.mission:
+        print("rovpilot run: a mission file is needed (or --idle for the service)",
+              file=sys.stderr)
+        return ExitCode.USAGE
     try:
         mission = load_mission(args.mission, strict=args.strict)
     except MissionError as exc:
@@ -100,41 +149,99 @@ def run(args: argparse.Namespace) -> int:
         return ExitCode.USAGE
     for warning in mission.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    builtin = args.connect is None
-    overrides: dict[str, Any] = {
-        "system_id": args.system_id, "component_id": args.component_id,
-        "rate_hz": args.rate, "configure": True if builtin else args.configure,
-        "set_gcs_sysid": args.set_gcs_sysid, "arm": args.arm, "bump_test": args.bump_test,
-        # firmware_sim's local frame is the tank frame: its corner at the local origin
-        "anchor": args.anchor or ("config" if builtin else None),
-        "on_failsafe": args.on_failsafe}
     try:
-        params = load_vehicle(args.vehicle or mission.vehicle)
-        if args.config:
-            settings = load_settings(args.config, **overrides)
-        else:
-            settings = DaemonSettings(**{k: v for k, v in overrides.items() if v is not None})
+        params = load_vehicle(config.service.vehicle or mission.vehicle)
     except (ConfigError, ValueError) as exc:
         print(f"rovpilot run: {exc}", file=sys.stderr)
         return ExitCode.USAGE
+    args.controller = config.service.controller
+    args.gains = config.service.gains or None
+    args.vehicle = config.service.vehicle or None
+    args.connect = config.service.connect or None
     log = None if args.log == "none" else Path(args.log) if args.log else default_log(
         mission.name, args.controller, args.seed, "-run")
     with contextlib.ExitStack() as stack:
-        return _fly(args, mission, params, settings, log, builtin, stack, json)
+        return _fly(args, mission, params, config.daemon, log, builtin, stack, json)
+
+
+def _start_builtin(args: argparse.Namespace, world: str, world_dir: Path, vehicle: str,
+                   lockstep: bool, truth_dir: Path | None, stack: contextlib.ExitStack,
+                   say: Any) -> str | None:
+    """Start firmware_sim as a child (stopped by ``stack``) with ``world``; its URL, or
+    None (said) when it did not start."""
+    from firmware_sim.client import spawn
+
+    path = world_dir / "world.toml"
+    path.write_text(world, encoding="utf-8")
+    sim_args = ["--endpoint", "tcpin:127.0.0.1:0", "--vehicle", vehicle, "--seed",
+                str(args.seed), "--world", str(path)]
+    sim_args += ["--lockstep", "--lockstep-timeout", "5"] if lockstep else [
+        "--speedup", str(args.speedup)]
+    if truth_dir is not None:  # same time base: the truth beside our log
+        sim_args += ["--truth-log", str(truth_dir)]
+    try:
+        child = spawn(sim_args, die_with_parent=True)
+    except (RuntimeError, TimeoutError) as exc:
+        print(f"rovpilot run: the built-in firmware_sim did not start: {exc}", file=sys.stderr)
+        return None
+    stack.callback(child.stop)
+    say(f"firmware_sim started (pid {child.process.pid}, " + (
+        "lockstep" if lockstep else f"real time x{args.speedup:g}") + ")")
+    return f"tcp:127.0.0.1:{child.tcp_port}"
+
+
+def _idle(args: argparse.Namespace, config: Any, stack: contextlib.ExitStack) -> int:
+    """The service: idle, serve the library, fly what is started, until SIGTERM."""
+    import json
+
+    from rovpilot.daemon.exceptions import ExitCode
+    from rovpilot.daemon.notify import Notifier
+    from rovpilot.daemon.service import Service
+    from rovpilot.daemon.vehicle_link import VehicleLink
+    from rovpilot.world import cabin
+
+    say = _printer(args.json)
+    url = config.service.connect
+    if not url:
+        tank = cabin()
+        url = _start_builtin(args, world_text(tank, (tank.length / 2, tank.width / 2, 2.0),
+                                              0.0), Path(stack.enter_context(_tempdir())),
+                             config.service.vehicle or "paper-rov", False, None, stack, say)
+        if url is None:
+            return ExitCode.STARTUP
+    d = config.daemon
+    try:
+        link = VehicleLink(url, time.monotonic, system_id=d.system_id,
+                           component_id=d.component_id)
+    except (ConnectionError, OSError, ValueError) as exc:
+        print(f"rovpilot run: {exc}", file=sys.stderr)
+        return ExitCode.STARTUP
+    stack.callback(link.close)
+    notifier = Notifier()
+    stack.callback(notifier.close)
+    try:
+        service = Service(d, config.service, link, say=say, notifier=notifier)
+    except OSError as exc:
+        print(f"rovpilot run: {exc}", file=sys.stderr)
+        return ExitCode.USAGE
+    _install_signals(service, stack)
+    code = service.run()
+    if args.json:
+        print(json.dumps({"exit_code": int(code), "flights": [
+            {k: v for k, v in vars(f).items() if k != "analysis"} for f in service.flights]}))
+    return int(code)
 
 
 def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log: Path | None,
          builtin: bool, stack: contextlib.ExitStack, json: Any) -> int:
-    from rovpilot.analysis.run import analyze_run
     from rovpilot.analysis.table import format_table, json_safe
     from rovpilot.cli.common import megabytes
     from rovpilot.control.gains import gains_for_vehicle
     from rovpilot.daemon.exceptions import ExitCode
+    from rovpilot.daemon.flight import analyse, close_log, open_log
     from rovpilot.daemon.runner import Daemon
     from rovpilot.daemon.vehicle_link import VehicleLink
     from rovpilot.exceptions import RovpilotError
-    from rovpilot.record import Recorder
-    from rovpilot.record.loop import LoopRecorder
 
     say = _printer(args.json)
     lockstep = (not args.realtime) if builtin else args.lockstep
@@ -148,43 +255,23 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
         say(f"live view: {live.url} (Foxglove WebSocket)")
     if log is not None:
         try:
-            recorder = Recorder(log, overflow="block" if lockstep else "drop", metadata={
-                "mission": mission.name, "controller": args.controller,
-                "vehicle": params.name, "seed": str(args.seed), "source": "rovpilot run"},
-                # real time runs on the monotonic clock: stamp the log with the epoch's date
-                time_offset_ns=0 if lockstep else time.time_ns() - time.monotonic_ns(),
-                live=live)
+            recorder, loop_rec = open_log(log, mission=mission.name, controller=args.controller,
+                                          vehicle=params.name, seed=args.seed,
+                                          lockstep=lockstep, live=live)
         except (RovpilotError, OSError) as exc:
             print(f"rovpilot run: log {log}: {exc}", file=sys.stderr)
             return ExitCode.USAGE
-        stack.callback(recorder.close)
-        loop_rec = LoopRecorder(recorder, controller=args.controller)
+        stack.callback(close_log, recorder, say)
     url = args.connect
     if builtin:
-        from firmware_sim.client import spawn
-
         world_dir = recorder.directory if recorder is not None else Path(
             stack.enter_context(_tempdir()))
-        world = world_dir / "world.toml"
-        world.write_text(world_for(mission), encoding="utf-8")
-        sim_args = ["--endpoint", "tcpin:127.0.0.1:0", "--vehicle", args.vehicle or
-                    mission.vehicle, "--seed", str(args.seed), "--world", str(world)]
-        sim_args += ["--lockstep", "--lockstep-timeout", "5"] if lockstep else [
-            "--speedup", str(args.speedup)]
-        if lockstep and recorder is not None:  # same time base: the truth beside our log
-            sim_args += ["--truth-log", str(recorder.directory)]
-        try:
-            child = spawn(sim_args, die_with_parent=True)
-        except (RuntimeError, TimeoutError) as exc:
-            print(f"rovpilot run: the built-in firmware_sim did not start: {exc}",
-                  file=sys.stderr)
+        url = _start_builtin(args, world_for(mission), world_dir,
+                             args.vehicle or mission.vehicle, lockstep,
+                             recorder.directory if lockstep and recorder is not None
+                             else None, stack, say)
+        if url is None:
             return ExitCode.STARTUP
-        stack.callback(child.stop)
-        say(f"firmware_sim started (pid {child.process.pid}, " + (
-            "lockstep" if lockstep else f"real time x{args.speedup:g}") + ")")
-        url = f"tcp:127.0.0.1:{child.tcp_port}"
-    else:
-        child = None
     say(f"connecting to {url} as {settings.system_id}/{settings.component_id}")
     try:
         link = VehicleLink(url, time.monotonic, system_id=settings.system_id,
@@ -214,9 +301,8 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
         bar.close()
     link.close()
     if recorder is not None:
-        recorder.close()
-    if child is not None:
-        child.stop()  # firmware_sim closes its truth log
+        close_log(recorder, say)
+    stack.close()  # the built-in firmware_sim stops and closes its truth log
     summary: dict[str, Any] = {
         "exit_code": int(result.code), "result": result.kind, "detail": result.detail,
         "flown_s": result.flown, "wall_s": wall, "neutral_confirmed": result.neutral_confirmed,
@@ -231,10 +317,7 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
         if builtin and lockstep:  # firmware_sim's truth, on the same time base
             paths += sorted(recorder.directory.glob("truth_*.mcap"))
             summary["log"] = [str(p) for p in paths]
-        try:
-            analysis, _ = analyze_run(paths, progress=False)
-        except Exception as exc:  # analysis is a report; a failure must not hide the run
-            say(f"analysis failed: {exc}")
+        analysis = analyse(paths, say)
     if args.json:
         summary["analysis"] = analysis
         print(json.dumps(json_safe(summary)))

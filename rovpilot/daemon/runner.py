@@ -29,7 +29,15 @@ from rovpilot.daemon.exceptions import DaemonError, ExitCode, LinkLostError, Sta
 from rovpilot.daemon.settings import DaemonSettings
 from rovpilot.daemon.stats import LoopStats
 from rovpilot.daemon.supervisor import Failsafe, Supervisor
-from rovpilot.daemon.vehicle_link import MAV_STATE_ACTIVE, MAV_STATE_CRITICAL, VehicleLink
+from rovpilot.daemon.vehicle_link import (
+    MAV_STATE_ACTIVE,
+    MAV_STATE_CRITICAL,
+    MODE_FLYING,
+    MODE_PAUSED,
+    MODE_STARTING,
+    MODE_STOPPING,
+    VehicleLink,
+)
 from rovpilot.estimation import Navigator
 from rovpilot.estimation.feed import NavigatorFeed, TankFrame
 from rovpilot.link.decode import TelemetryDecoder
@@ -94,13 +102,16 @@ class Daemon:
 
     ``recorder``: a ``rovpilot.record.LoopRecorder`` (None: no log). ``say``: where human
     messages go (one line each). ``progress(elapsed_s, plan_s)`` is called now and then.
+    ``handler(msg, now)`` sees every message first and returns True for one it consumed
+    (the service's MAVLink FTP server, which keeps serving while a mission flies).
     """
 
     def __init__(self, mission: Mission, settings: DaemonSettings, link: VehicleLink, *,
                  params: VehicleParams, controller: str = "mdsmac", gains: str | None = None,
                  lockstep: bool = False, recorder: Any = None,
                  say: Callable[[str], None] = lambda s: None,
-                 progress: Callable[[float, float], None] | None = None) -> None:
+                 progress: Callable[[float, float], None] | None = None,
+                 handler: Callable[[Any, float], bool] | None = None) -> None:
         from rovpilot.control import make_controller
         from rovpilot.vehicle import VehicleModel
         from rovpilot.vehicle.allocation import Allocator
@@ -112,6 +123,7 @@ class Daemon:
         self.rec = recorder
         self.say = say
         self.progress = progress
+        self.handler = handler
         self.lockstep = lockstep
         self.driver: LockstepDriver | RealtimeDriver = (
             LockstepDriver(link, settings.period, settings.link_timeout) if lockstep
@@ -153,6 +165,7 @@ class Daemon:
         self._next_hb_t = -math.inf
         self._next_sync = -math.inf
         self._saturated = False  # the previous period's saturation, for the supervisor
+        self.log_failed = False  # the recorder's writer stopped (a full disk): said once
 
     # --- messages ------------------------------------------------------------------------
     def _local_now(self, wall: float) -> float:
@@ -160,6 +173,8 @@ class Daemon:
 
     def _on_message(self, m: Any, wall: float) -> None:
         now = self._local_now(wall)
+        if self.handler is not None and self.handler(m, now):
+            return
         kind = m.get_type()
         link = self.link
         from_ap = (m.get_srcSystem(), m.get_srcComponent()) == (link.target_system,
@@ -251,9 +266,11 @@ class Daemon:
             return
         if pause and plan.pause(now):
             self.event(now, "pause", why)
+            self.link.mode = MODE_PAUSED
             self.status("paused")
         elif not pause and plan.resume(now):
             self.event(now, "resume", why)
+            self.link.mode = MODE_FLYING
             self.status("resumed")
 
     def latest_servo(self) -> ServoSample | None:
@@ -302,12 +319,14 @@ class Daemon:
     def run(self) -> DaemonResult:
         """Start up, fly, stop safely; never raises for a failsafe (see the result)."""
         result = DaemonResult(ExitCode.COMPLETED, checks=self.checks)
+        self.link.mode = MODE_STARTING
         try:
             self.check(f"warm-up: compiled kernels ready in {self.warm_up():.2f} s")
             startup.run(self)
             gc.collect()
             gc.freeze()  # the set-up objects need no more scanning: shorter GC pauses
             self.link.state = MAV_STATE_ACTIVE
+            self.link.mode = MODE_FLYING
             flight_start = time.monotonic()
             try:
                 self._fly()
@@ -325,6 +344,7 @@ class Daemon:
             result.code, result.kind = ExitCode.FAILSAFE, "exception"
             result.detail = f"{type(exc).__name__}: {exc}"
         finally:
+            self.link.mode = MODE_STOPPING
             if result.code != ExitCode.COMPLETED:
                 self.link.state = MAV_STATE_CRITICAL
                 self.say(f"{result.kind}: {result.detail}")
@@ -564,6 +584,12 @@ class Daemon:
         spent = time.perf_counter() - r0
         st.add("record", spent)
         st.add("total", compute + spent)
+        error = self.rec.recorder.error
+        if error is not None and not self.log_failed:
+            self.log_failed = True  # the loop flies on; what was written stays readable
+            self.say(f"recording stopped: {error}; the flight goes on without a log")
+            self.status("recording stopped: " + (getattr(error, "strerror", None)
+                                                  or type(error).__name__), 4)
 
 
 def failsafe_code(fs: Failsafe) -> ExitCode:

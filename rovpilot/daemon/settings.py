@@ -130,9 +130,123 @@ class DaemonSettings:
         return 1.0 / self.rate_hz
 
 
-def load_settings(path: str | Path, **overrides: Any) -> DaemonSettings:
-    """Settings from the ``[daemon]`` table of a TOML file, then ``overrides``; raises
-    ConfigError(file, field, reason, line)."""
+@dataclass(frozen=True)
+class ServiceSettings:
+    """The ``[service]`` table: what the daemon runs with when it is a service on the
+    vehicle (``rovpilot run --idle``) - the link, the vehicle and controller, the mission
+    library served over MAVLink FTP and the logs.
+
+    ``connect``: the autopilot's connection string ("" = none configured: the built-in
+    firmware_sim); ``vehicle``: a preset name or file ("" = the mission's); ``gains``: a
+    preset name or file ("" = the vehicle's own). ``mission_dir``/``log_dir``: folders (``~``
+    expanded). Retention: run folders older than ``log_keep_days`` are deleted, then the
+    oldest until the logs take at most ``log_max_gb``; below ``min_free_mb`` of free space
+    nothing more is recorded (the mission still flies and says so). FTP limits:
+    ``max_mission_kb`` per file, ``max_missions`` files.
+    """
+
+    connect: str = ""
+    vehicle: str = ""
+    controller: str = "mdsmac"
+    gains: str = ""
+    mission_dir: str = "~/.local/share/rovpilot/missions"
+    log_dir: str = "~/.local/share/rovpilot/logs"
+    log_keep_days: float = 30.0
+    log_max_gb: float = 20.0
+    min_free_mb: float = 500.0
+    max_mission_kb: float = 256.0
+    max_missions: int = 1000
+
+    def __post_init__(self) -> None:
+        from rovpilot.control import CONTROLLER_NAMES
+
+        problems = []
+        if self.connect:
+            try:
+                from rovpilot.daemon.vehicle_link import endpoint_of
+
+                endpoint_of(self.connect)
+            except ValueError as exc:
+                problems.append(("connect", str(exc)))
+        if self.controller not in CONTROLLER_NAMES:
+            problems.append(("controller", f"must be one of {', '.join(CONTROLLER_NAMES)}"))
+        for name in ("mission_dir", "log_dir"):
+            if not getattr(self, name).strip() or "\x00" in getattr(self, name):
+                problems.append((name, "must be a folder name"))
+        for name in ("log_keep_days", "log_max_gb", "max_mission_kb"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                problems.append((name, f"must be a number > 0, got {v!r}"))
+        if not (math.isfinite(self.min_free_mb) and self.min_free_mb >= 0):
+            problems.append(("min_free_mb", f"must be a number >= 0, got {self.min_free_mb!r}"))
+        if not (isinstance(self.max_missions, int) and 1 <= self.max_missions <= 100_000):
+            problems.append(("max_missions", "must be an integer 1..100000"))
+        if problems:
+            name, reason = problems[0]
+            raise ValueError(f"{name}: {reason}")
+
+    @property
+    def missions(self) -> Path:
+        """The mission library folder."""
+        return Path(self.mission_dir).expanduser()
+
+    @property
+    def logs(self) -> Path:
+        """The log folder (one run folder per mission flown)."""
+        return Path(self.log_dir).expanduser()
+
+
+@dataclass(frozen=True)
+class Config:
+    """One configuration file: the ``[daemon]`` and ``[service]`` tables; ``source`` is the
+    file it came from ("" = defaults)."""
+
+    daemon: DaemonSettings = field(default_factory=DaemonSettings)
+    service: ServiceSettings = field(default_factory=ServiceSettings)
+    source: str = ""
+
+
+#: Environment variable naming the configuration file ("none": no file at all).
+CONFIG_ENV = "ROVPILOT_CONFIG"
+
+
+def config_search_path() -> list[Path]:
+    """Where a configuration file is looked for when ``--config`` is not given, first
+    found wins: ``$ROVPILOT_CONFIG``, ``$XDG_CONFIG_HOME/rovpilot/rovpilot.toml`` (default
+    ``~/.config``), ``/etc/rovpilot/rovpilot.toml``."""
+    import os
+
+    env = os.environ.get(CONFIG_ENV)
+    if env is not None:
+        return [] if env.strip().lower() in ("", "none") else [Path(env).expanduser()]
+    base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
+    return [Path(base) / "rovpilot" / "rovpilot.toml", Path("/etc/rovpilot/rovpilot.toml")]
+
+
+def find_config(explicit: str | Path | None) -> Path | None:
+    """The configuration file to use: ``explicit`` (must exist: a missing one is an error
+    when read), else the first of ``config_search_path()`` that exists, else None."""
+    if explicit:
+        return Path(explicit)
+    import os
+
+    env = os.environ.get(CONFIG_ENV)
+    for path in config_search_path():
+        if path.is_file() or (env and path == Path(env).expanduser()):
+            return path  # a named $ROVPILOT_CONFIG that is missing is reported when read
+    return None
+
+
+def load_config(path: str | Path | None, daemon: dict[str, Any] | None = None,
+                service: dict[str, Any] | None = None) -> Config:
+    """The configuration from ``path`` (None: defaults) with command-line overrides for
+    either table (None values ignored); raises ConfigError(file, field, reason, line)."""
+    if path is None:
+        try:
+            return Config(_build(DaemonSettings, {}, "daemon", "", daemon or {}),
+                          _build(ServiceSettings, {}, "service", "", service or {}))
+        except ConfigError as exc:
+            raise ConfigError("command line", exc.field, exc.reason) from None
     from rovpilot.mission.locate import LineLocator
     from rovpilot.vehicle.loader import toml_error_line
 
@@ -148,31 +262,46 @@ def load_settings(path: str | Path, **overrides: Any) -> DaemonSettings:
         raise ConfigError(source, "-", f"not valid TOML: {exc}", toml_error_line(exc)) from exc
     locate = LineLocator(text)
     try:
-        return _settings(doc, source, overrides)
+        extra = sorted(set(doc) - {"daemon", "service"})
+        if extra:
+            raise ConfigError(source, extra[0], "unknown table (expected [daemon], [service])")
+        return Config(_build(DaemonSettings, doc.get("daemon", {}), "daemon", source,
+                             daemon or {}),
+                      _build(ServiceSettings, doc.get("service", {}), "service", source,
+                             service or {}), source)
     except ConfigError as exc:
         if exc.line is None:
             raise ConfigError(source, exc.field, exc.reason, locate.line_of(exc.field)) from exc
         raise
 
 
-def _settings(doc: dict[str, Any], source: str, overrides: dict[str, Any]) -> DaemonSettings:
-    table = doc.get("daemon", {})
-    extra = sorted(set(doc) - {"daemon"})
-    if extra:
-        raise ConfigError(source, extra[0], "unknown table (expected [daemon])")
+def load_settings(path: str | Path, **overrides: Any) -> DaemonSettings:
+    """The ``[daemon]`` settings of a file, then ``overrides`` (see ``load_config``)."""
+    return load_config(path, daemon=overrides).daemon
+
+
+def _build(cls: Any, table: object, name: str, source: str, overrides: dict[str, Any]) -> Any:
+    """One settings dataclass from its TOML table: every key known, every value of its
+    default's type (numbers, booleans, strings, fixed-length number lists, tables of
+    message = Hz), then the dataclass's own range checks; ConfigError(field) on the first
+    problem."""
     if not isinstance(table, dict):
-        raise ConfigError(source, "daemon", "must be a table")
-    fields = {f.name: f for f in dataclasses.fields(DaemonSettings)}
+        raise ConfigError(source, name, "must be a table")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    defaults = cls()
     values: dict[str, Any] = {}
     for key, value in table.items():
+        where = f"{name}.{key}"
         if key not in fields:
-            raise ConfigError(source, f"daemon.{key}", "unknown key")
-        default = getattr(DaemonSettings(), key)
-        where = f"daemon.{key}"
+            raise ConfigError(source, where, "unknown key")
+        default = getattr(defaults, key)
         number = isinstance(value, int | float) and not isinstance(value, bool)
         if isinstance(default, bool) and not isinstance(value, bool):
             raise ConfigError(source, where, "must be true or false")
-        if isinstance(default, int | float) and not isinstance(default, bool) and not number:
+        if isinstance(default, int) and not isinstance(default, bool) and not (
+                isinstance(value, int) and not isinstance(value, bool)):
+            raise ConfigError(source, where, f"must be an integer, got {value!r}")
+        if isinstance(default, float) and not number:
             raise ConfigError(source, where, f"must be a number, got {value!r}")
         if default is None and not number:  # optional numbers: max_depth, ground_pressure
             raise ConfigError(source, where, f"must be a number, got {value!r}")
@@ -190,14 +319,16 @@ def _settings(doc: dict[str, Any], source: str, overrides: dict[str, Any]) -> Da
                     for v in value.values()):
                 raise ConfigError(source, where, "must be a table of message = Hz (> 0)")
             value = {str(k): float(v) for k, v in value.items()}
+        if isinstance(default, float) and number:
+            value = float(value)
         values[key] = value
     values.update({k: v for k, v in overrides.items() if v is not None})
     try:
-        return DaemonSettings(**values)
-    except (ValueError, TypeError) as exc:
-        name, sep, reason = str(exc).partition(": ")
-        field_ = f"daemon.{name}" if sep and name in fields else "daemon"
-        raise ConfigError(source, field_, reason if sep else str(exc)) from exc
+        return cls(**values)
+    except (ValueError, TypeError, OverflowError) as exc:
+        key, sep, reason = str(exc).partition(": ")
+        where = f"{name}.{key}" if sep and key in fields else name
+        raise ConfigError(source, where, reason if sep else str(exc)) from exc
 
 
 #: A commented configuration file with every key at its default (``rovpilot config example``).
@@ -245,4 +376,17 @@ LOCAL_POSITION_NED = 50.0
 DISTANCE_SENSOR = 10.0
 SERVO_OUTPUT_RAW = 10.0
 SYS_STATUS = 2.0
+
+[service]                  # rovpilot run --idle: the daemon as a service on the vehicle
+connect = ""               # e.g. "udpin:0.0.0.0:14770" (a mavlink-router endpoint)
+vehicle = ""               # vehicle preset or file; "": each mission's own
+controller = "mdsmac"      # mdsmac | atsmc | ntsmc | smc | pid
+gains = ""                 # gain preset or file; "": the vehicle's own
+mission_dir = "~/.local/share/rovpilot/missions"  # the library served over MAVLink FTP
+log_dir = "~/.local/share/rovpilot/logs"          # one run folder per mission flown
+log_keep_days = 30.0       # run folders older than this are deleted
+log_max_gb = 20.0          # then the oldest until the logs take at most this
+min_free_mb = 500.0        # below this free space nothing more is recorded (flight goes on)
+max_mission_kb = 256.0     # largest mission file accepted over FTP
+max_missions = 1000        # most files in the library
 """

@@ -28,6 +28,14 @@ MAV_STATE_ACTIVE = 4
 MAV_STATE_STANDBY = 3
 MAV_STATE_CRITICAL = 5
 MAV_RESULT_ACCEPTED = 0
+#: Our HEARTBEAT's custom_mode: what the daemon is doing (docs/daemon.md, "Status").
+MODE_IDLE = 0
+MODE_STARTING = 1
+MODE_FLYING = 2
+MODE_PAUSED = 3
+MODE_STOPPING = 4
+MODE_NAMES = {MODE_IDLE: "idle", MODE_STARTING: "starting", MODE_FLYING: "flying",
+              MODE_PAUSED: "paused", MODE_STOPPING: "stopping"}
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_DO_SET_MODE = 176
@@ -65,6 +73,10 @@ class VehicleLink:
         self.last_heartbeat = -math.inf
         self.next_heartbeat = -math.inf
         self.state = MAV_STATE_STANDBY
+        #: HEARTBEAT custom_mode: what the daemon is doing (``rovpilot.daemon.service``)
+        self.mode = 0
+        #: called whenever our HEARTBEAT goes out (the service pings systemd's watchdog)
+        self.on_heartbeat: Callable[[float], None] | None = None
         self.sink: Sink | None = None
         self.closed_reason = ""
         self.hub.open(endpoint_of(url))
@@ -97,7 +109,10 @@ class VehicleLink:
         if force or now >= self.next_heartbeat:
             self.next_heartbeat = now + 1.0
             self.send(mavlink.MAVLink_heartbeat_message(
-                MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, self.state, 3))
+                MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, self.mode, self.state,
+                3))
+            if self.on_heartbeat is not None:
+                self.on_heartbeat(now)
 
     def override(self, channels: Sequence[int], pwm: Sequence[int]) -> None:
         """RC_CHANNELS_OVERRIDE with ``pwm`` (us) on RC ``channels`` (9..16); the other

@@ -1,0 +1,320 @@
+"""Idle mode, ``rovpilot run --idle``: the daemon as a service on the vehicle.
+
+It keeps one link to the autopilot and its own HEARTBEAT going, leaves the thrusters to the
+autopilot (no RC override), serves the mission library over MAVLink FTP, and waits for a
+start command: MAV_CMD_MISSION_START to our component with param1 = the mission's index in
+the library and param2 = its name code (``rovpilot.daemon.library``). The mission then
+flies exactly as ``rovpilot run`` flies it (start-up checks, failsafes, neutral on every
+way out), recorded to a run folder of its own, and the service returns to idle with the
+deviation table beside the log. MAV_CMD_DO_PAUSE_CONTINUE and MAV_CMD_DO_FLIGHTTERMINATION
+pause, resume and abort it; SIGTERM ends the service (neutral first when flying).
+
+Status reaches a ground station without our tools: the HEARTBEAT's system_status
+(STANDBY idle, ACTIVE flying, CRITICAL after a failsafe until the next start) and
+custom_mode (``vehicle_link.MODE_*``), and a STATUSTEXT at every transition; systemd gets
+READY, STATUS and watchdog pings through ``rovpilot.daemon.notify``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from rovpilot.daemon.exceptions import ExitCode, LinkLostError
+from rovpilot.daemon.library import MissionLibrary, StartRequest
+from rovpilot.daemon.logstore import LogStore
+from rovpilot.daemon.notify import Notifier
+from rovpilot.daemon.settings import DaemonSettings, ServiceSettings
+from rovpilot.daemon.vehicle_link import (
+    MAV_AUTOPILOT_INVALID,
+    MAV_STATE_CRITICAL,
+    MAV_STATE_STANDBY,
+    MODE_IDLE,
+    VehicleLink,
+)
+from rovpilot.mission import MissionError
+
+MAV_CMD_MISSION_START = 300
+MAV_CMD_DO_PAUSE_CONTINUE = 193
+MAV_CMD_DO_FLIGHTTERMINATION = 185
+MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_TEMPORARILY_REJECTED = 1
+MAV_RESULT_DENIED = 2
+MAV_RESULT_UNSUPPORTED = 3
+MAV_TYPE_GCS = 6
+SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6
+_STATUS_EVERY_S = 5.0  # s between systemd STATUS updates while flying
+
+
+@dataclass
+class FlightRecord:
+    """One mission flown by the service: its name, how it ended, the log folder."""
+
+    name: str
+    code: int
+    kind: str
+    detail: str
+    log: str | None
+    flown_s: float
+    analysis: dict[str, Any] | None = field(default=None, repr=False)
+
+
+class Service:
+    """The idle loop (see the module docstring). ``say``: one line each, for the journal.
+    ``clock``: monotonic seconds."""
+
+    def __init__(self, settings: DaemonSettings, service: ServiceSettings, link: VehicleLink,
+                 *, say: Callable[[str], None] = lambda s: None,
+                 notifier: Notifier | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        from rovpilot.ftp import MissionFtpServer
+
+        self.s = settings
+        self.cfg = service
+        self.link = link
+        self.say = say
+        self.clock = clock
+        self.notifier = notifier or Notifier({})
+        self.library = MissionLibrary(service.missions)
+        self.logs = LogStore(service.logs, service.log_keep_days, service.log_max_gb * 1e9,
+                             service.min_free_mb * 1e6)
+        self.ftp = MissionFtpServer(self.library.folder, self.library.validate,
+                                    max_file_bytes=round(service.max_mission_kb * 1024),
+                                    max_files=service.max_missions)
+        self.daemon: Any = None  # the Daemon flying now
+        self.start_request: StartRequest | None = None
+        self.stop_reason: str | None = None
+        self.flights: list[FlightRecord] = []
+        self._autopilot_seen = False
+        self._silent = False
+        self._next_status = -math.inf
+        self._text_id = 0
+        link.sink = self._on_message
+        link.on_heartbeat = lambda now: self.notifier.watchdog(self.clock())
+
+    # --- messages ---------------------------------------------------------------------------
+    def _on_message(self, m: Any, now: float) -> None:
+        if self.serve_ftp(m, now):
+            return
+        kind = m.get_type()
+        if kind == "HEARTBEAT" and not self._autopilot_seen and m.type != MAV_TYPE_GCS \
+                and m.autopilot != MAV_AUTOPILOT_INVALID:
+            self._autopilot_seen = True
+            self.link.target_system, self.link.target_component = (m.get_srcSystem(),
+                                                                   m.get_srcComponent())
+            self.link.last_heartbeat = now
+            self.say(f"autopilot {m.get_srcSystem()}/{m.get_srcComponent()} found; idle")
+        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._command(m)
+
+    def serve_ftp(self, m: Any, now: float) -> bool:
+        """Answer a FILE_TRANSFER_PROTOCOL request addressed to our component (True), or
+        leave the message alone (False): the autopilot's own FTP server is not ours."""
+        if m.get_type() != "FILE_TRANSFER_PROTOCOL":
+            return False
+        link = self.link
+        if (m.target_system, m.target_component) != (link.system_id, link.component_id):
+            return False
+        sender = (m.get_srcSystem(), m.get_srcComponent())
+        reply = self.ftp.handle(bytes(m.payload), sender, now)
+        for payload in reply.payloads:
+            link.send(mavlink.MAVLink_file_transfer_protocol_message(
+                0, sender[0], sender[1], list(payload)))
+        for severity, text in reply.notices:
+            self.status(text, severity)
+        for text in reply.events:
+            self.say(f"ftp: {text}")
+            if self.daemon is not None:
+                self.daemon.event(self.daemon.driver.now(), "ftp", text)
+        return True
+
+    def _command(self, m: Any) -> None:
+        link = self.link
+        if (m.target_system, m.target_component) != (link.system_id, link.component_id):
+            return
+        cmd = int(m.command)
+        if cmd == MAV_CMD_MISSION_START:
+            result, text = self._start(m)
+        elif cmd in (MAV_CMD_DO_PAUSE_CONTINUE, MAV_CMD_DO_FLIGHTTERMINATION):
+            result, text = MAV_RESULT_DENIED, "idle: no mission is flying"
+        else:
+            result, text = MAV_RESULT_UNSUPPORTED, ""
+        link.send(mavlink.MAVLink_command_ack_message(
+            cmd, result, 0, 0, m.get_srcSystem(), m.get_srcComponent()))
+        if text:
+            self.status(text, SEVERITY_INFO if result == MAV_RESULT_ACCEPTED
+                        else SEVERITY_WARNING)
+
+    def _start(self, m: Any) -> tuple[int, str]:
+        if self.start_request is not None:
+            return MAV_RESULT_TEMPORARILY_REJECTED, "a start is already pending"
+        if not self._autopilot_seen:
+            return MAV_RESULT_TEMPORARILY_REJECTED, "no autopilot heartbeat yet"
+        index, check = m.param1, m.param2
+        if not (float(index).is_integer() and float(check).is_integer()):
+            return MAV_RESULT_DENIED, "start: param1 (index), param2 (code) must be integers"
+        try:
+            request = self.library.start(int(index), int(check))
+        except (ValueError, MissionError) as exc:
+            return MAV_RESULT_DENIED, f"refused: {str(exc).splitlines()[0]}"
+        self.start_request = request
+        return MAV_RESULT_ACCEPTED, f"starting {request.name}"
+
+    def status(self, text: str, severity: int = SEVERITY_INFO) -> None:
+        """A STATUSTEXT from our component (a GCS shows it) and a journal line. A text
+        longer than one message goes out in 50-byte chunks sharing a MAVLink 2 ``id``
+        (chunk_seq 0, 1, ...), as ground stations reassemble them; at most 4 chunks."""
+        self.say(text)
+        data = f"rovpilot: {text}".encode()[:200]
+        chunks = [data[i:i + 50] for i in range(0, len(data), 50)]
+        self._text_id = self._text_id % 65535 + 1
+        for seq, chunk in enumerate(chunks):
+            self.link.send(mavlink.MAVLink_statustext_message(
+                severity, chunk, self._text_id if len(chunks) > 1 else 0, seq))
+
+    def request_stop(self, reason: str) -> None:
+        """End the service (signal handlers call this); a flying mission stops first."""
+        self.stop_reason = reason
+        if self.daemon is not None:
+            self.daemon.request_stop(reason)
+
+    @property
+    def pending_pause(self) -> bool | None:
+        """A pause (True) or resume (False) for the mission flying now (SIGUSR1 / SIGUSR2
+        set it, as on ``Daemon``)."""
+        return None if self.daemon is None else self.daemon.pending_pause
+
+    @pending_pause.setter
+    def pending_pause(self, pause: bool | None) -> None:
+        if self.daemon is not None:
+            self.daemon.pending_pause = pause
+
+    # --- the loop ---------------------------------------------------------------------------
+    def run(self) -> ExitCode:
+        """Idle until stopped; fly each mission started. Returns the exit code (0 when
+        stopped by a signal; LINK_LOST when the connection closed)."""
+        link = self.link
+        link.state, link.mode = MAV_STATE_STANDBY, MODE_IDLE
+        self.notifier.notify(READY=1, STATUS=f"idle on {link.url}: waiting for the autopilot")
+        self.say(f"idle on {link.url} as {link.system_id}/{link.component_id}: missions in "
+                 f"{self.library.folder} ({len(self.library.names())}), logs in "
+                 f"{self.logs.folder}")
+        try:
+            while self.stop_reason is None:
+                now = self.clock()
+                link.heartbeat(now)
+                link.poll(0.05)
+                self.ftp.expire(now)
+                self._watch_autopilot(now)
+                request, self.start_request = self.start_request, None
+                if request is not None and self.stop_reason is None:
+                    self.fly(request)
+        except LinkLostError as exc:
+            self.say(f"link lost: {exc}")
+            self.notifier.notify(STOPPING=1, STATUS=f"link lost: {exc}")
+            return ExitCode.LINK_LOST
+        self.notifier.notify(STOPPING=1, STATUS=f"stopped: {self.stop_reason}")
+        self.status(f"service stopped ({self.stop_reason})")
+        return ExitCode.COMPLETED
+
+    def _watch_autopilot(self, now: float) -> None:
+        if not self._autopilot_seen:
+            return
+        silent = now - self.link.last_heartbeat > self.s.link_timeout
+        if silent != self._silent:
+            self._silent = silent
+            text = ("autopilot silent for more than "
+                    f"{self.s.link_timeout:g} s" if silent else "autopilot heard again")
+            self.say(text)
+            self.notifier.status(f"idle: {text}")
+
+    def fly(self, request: StartRequest) -> FlightRecord:
+        """Fly one mission from the library, then back to idle."""
+        from rovpilot.analysis.table import format_table
+        from rovpilot.control.gains import gains_for_vehicle
+        from rovpilot.daemon.flight import analyse, close_log, open_log
+        from rovpilot.daemon.runner import Daemon
+        from rovpilot.vehicle import load_vehicle
+
+        mission, link, cfg = request.mission, self.link, self.cfg
+        params = load_vehicle(cfg.vehicle or mission.vehicle)
+        pruned = self.logs.prune()
+        if pruned.removed:
+            self.say(f"logs: retention removed {len(pruned.removed)} run folders "
+                     f"({pruned.freed / 1e6:.0f} MB)")
+        recorder = loop_rec = None
+        folder: Path | None = None
+        if self.logs.can_record():
+            folder = self.logs.new_run(mission.name)
+            try:
+                recorder, loop_rec = open_log(folder, mission=mission.name,
+                                              controller=cfg.controller, vehicle=params.name,
+                                              seed="vehicle", lockstep=False)
+            except OSError as exc:
+                self.status(f"not recording: {exc}", SEVERITY_WARNING)
+                folder = None
+        else:
+            self.status(f"not recording: {self.logs.free_bytes() / 1e6:.0f} MB free, below "
+                        f"{cfg.min_free_mb:g} MB", SEVERITY_WARNING)
+        self.notifier.status(f"flying {request.name}")
+        daemon = Daemon(mission, self.s, link, params=params, controller=cfg.controller,
+                        gains=cfg.gains or gains_for_vehicle(params.name), lockstep=False,
+                        recorder=loop_rec, say=self.say, progress=self._progress,
+                        handler=self.serve_ftp)
+        self.daemon = daemon
+        try:
+            result = daemon.run()
+        finally:
+            self.daemon = None
+            link.sink = self._on_message
+            link.mode = MODE_IDLE
+        if recorder is not None:
+            close_log(recorder, self.say)
+        analysis = None
+        if recorder is not None and folder is not None and result.flown > 0:
+            analysis = analyse(recorder.paths, self.say)
+        record = FlightRecord(request.name, int(result.code), result.kind, result.detail,
+                              None if folder is None else str(folder), result.flown, analysis)
+        if folder is not None:
+            self._write_report(folder, record, result, analysis, format_table)
+        self.flights.append(record)
+        link.state = MAV_STATE_STANDBY if result.code == ExitCode.COMPLETED \
+            else MAV_STATE_CRITICAL
+        self.status(f"idle after {request.name}: {result.kind}" + (
+            f"; log {folder.name}" if folder is not None else ""),
+            SEVERITY_INFO if result.code == ExitCode.COMPLETED else SEVERITY_CRITICAL)
+        self.notifier.status(f"idle; last: {request.name} {result.kind}")
+        return record
+
+    def _progress(self, elapsed: float, total: float) -> None:
+        now = self.clock()
+        if now >= self._next_status:
+            self._next_status = now + _STATUS_EVERY_S
+            self.notifier.status(f"flying: {elapsed:.0f} of {total:.0f} s")
+
+    def _write_report(self, folder: Path, record: FlightRecord, result: Any,
+                      analysis: dict[str, Any] | None, format_table: Any) -> None:
+        """``result.json`` (how it ended, loop statistics, analysis) and ``deviation.txt``
+        (the table) beside the log."""
+        from rovpilot.analysis.table import json_safe
+
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / "result.json").write_text(json.dumps(json_safe({
+                "mission": record.name, "exit_code": record.code, "result": record.kind,
+                "detail": record.detail, "flown_s": record.flown_s,
+                "startup": result.checks, "loop": result.stats,
+                "telemetry": result.telemetry, "analysis": analysis})), encoding="utf-8")
+            if analysis is not None:
+                table = format_table(analysis)
+                (folder / "deviation.txt").write_text(table + "\n", encoding="utf-8")
+                self.say(f"deviation table of {record.name}:\n{table}")
+        except OSError as exc:
+            self.say(f"report not written to {folder}: {exc}")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -92,6 +93,7 @@ class Service:
         self.start_request: StartRequest | None = None
         self.stop_reason: str | None = None
         self.flights: list[FlightRecord] = []
+        self.reporting: threading.Thread | None = None  # the last flight's analysis
         self._autopilot_seen = False
         self._silent = False
         self._next_status = -math.inf
@@ -155,6 +157,8 @@ class Service:
     def _start(self, m: Any) -> tuple[int, str]:
         if self.start_request is not None:
             return MAV_RESULT_TEMPORARILY_REJECTED, "a start is already pending"
+        if self.busy_reporting():  # not while the last log's analysis takes the CPU
+            return MAV_RESULT_TEMPORARILY_REJECTED, "still analysing the last flight"
         if not self._autopilot_seen:
             return MAV_RESULT_TEMPORARILY_REJECTED, "no autopilot heartbeat yet"
         index, check = m.param1, m.param2
@@ -222,6 +226,8 @@ class Service:
             return ExitCode.LINK_LOST
         self.notifier.notify(STOPPING=1, STATUS=f"stopped: {self.stop_reason}")
         self.status(f"service stopped ({self.stop_reason})")
+        if self.reporting is not None:
+            self.reporting.join()  # the last report is written before the service ends
         return ExitCode.COMPLETED
 
     def _watch_autopilot(self, now: float) -> None:
@@ -237,9 +243,8 @@ class Service:
 
     def fly(self, request: StartRequest) -> FlightRecord:
         """Fly one mission from the library, then back to idle."""
-        from rovpilot.analysis.table import format_table
         from rovpilot.control.gains import gains_for_vehicle
-        from rovpilot.daemon.flight import analyse, close_log, open_log
+        from rovpilot.daemon.flight import close_log, open_log
         from rovpilot.daemon.runner import Daemon
         from rovpilot.vehicle import load_vehicle
 
@@ -277,34 +282,31 @@ class Service:
             link.mode = MODE_IDLE
         if recorder is not None:
             close_log(recorder, self.say)
-        analysis = None
-        if recorder is not None and folder is not None and result.flown > 0:
-            analysis = analyse(recorder.paths, self.say)
         record = FlightRecord(request.name, int(result.code), result.kind, result.detail,
-                              None if folder is None else str(folder), result.flown, analysis)
-        if folder is not None:
-            self._write_report(folder, record, result, analysis, format_table)
+                              None if folder is None else str(folder), result.flown)
         self.flights.append(record)
         link.state = MAV_STATE_STANDBY if result.code == ExitCode.COMPLETED \
             else MAV_STATE_CRITICAL
-        self.status(f"idle after {request.name}: {result.kind}" + (
-            f"; log {folder.name}" if folder is not None else ""),
-            SEVERITY_INFO if result.code == ExitCode.COMPLETED else SEVERITY_CRITICAL)
+        self.status(f"idle after {request.name}: {result.kind}",
+                    SEVERITY_INFO if result.code == ExitCode.COMPLETED else SEVERITY_CRITICAL)
         self.notifier.status(f"idle; last: {request.name} {result.kind}")
+        if folder is not None:  # the analysis of a long log takes a while: idle goes on
+            paths = list(recorder.paths) if recorder is not None and result.flown > 0 else []
+            self.reporting = threading.Thread(
+                target=self._report, args=(folder, record, result, paths),
+                name="rovpilot-report", daemon=True)
+            self.reporting.start()
         return record
 
-    def _progress(self, elapsed: float, total: float) -> None:
-        now = self.clock()
-        if now >= self._next_status:
-            self._next_status = now + _STATUS_EVERY_S
-            self.notifier.status(f"flying: {elapsed:.0f} of {total:.0f} s")
+    def _report(self, folder: Path, record: FlightRecord, result: Any,
+                paths: list[Path]) -> None:
+        """Analyse the flight's log; ``result.json`` (how it ended, loop statistics,
+        analysis) and ``deviation.txt`` (the table) beside it."""
+        from rovpilot.analysis.table import format_table, json_safe
+        from rovpilot.daemon.flight import analyse
 
-    def _write_report(self, folder: Path, record: FlightRecord, result: Any,
-                      analysis: dict[str, Any] | None, format_table: Any) -> None:
-        """``result.json`` (how it ended, loop statistics, analysis) and ``deviation.txt``
-        (the table) beside the log."""
-        from rovpilot.analysis.table import json_safe
-
+        analysis = analyse(paths, self.say) if paths else None
+        record.analysis = analysis
         try:
             folder.mkdir(parents=True, exist_ok=True)
             (folder / "result.json").write_text(json.dumps(json_safe({
@@ -315,6 +317,17 @@ class Service:
             if analysis is not None:
                 table = format_table(analysis)
                 (folder / "deviation.txt").write_text(table + "\n", encoding="utf-8")
-                self.say(f"deviation table of {record.name}:\n{table}")
+                self.say(f"deviation table of {record.name} ({folder}):\n{table}")
         except OSError as exc:
             self.say(f"report not written to {folder}: {exc}")
+
+    def busy_reporting(self) -> bool:
+        """Whether the last flight's analysis is still running."""
+        return self.reporting is not None and self.reporting.is_alive()
+
+    def _progress(self, elapsed: float, total: float) -> None:
+        now = self.clock()
+        if now >= self._next_status:
+            self._next_status = now + _STATUS_EVERY_S
+            self.notifier.status(f"flying: {elapsed:.0f} of {total:.0f} s")
+

@@ -1,0 +1,129 @@
+"""The daemon as a service against firmware_sim in real time: idle, a mission uploaded over
+MAVLink FTP by ``rovpilot mission upload`` (pymavlink's mavftp client) through the
+autopilot's routing, a bad file refused with its reason, the library listed, the mission
+started by MAV_CMD_MISSION_START and followed to its end, the log and the deviation table
+in the run folder, idle again, SIGTERM ends it."""
+
+from __future__ import annotations
+
+import contextlib
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.sitl
+
+
+class _Lines:
+    """A child's stderr read by a thread, so the test can wait for a line."""
+
+    def __init__(self, stream: object) -> None:
+        self.lines: list[str] = []
+        self._q: queue.Queue[str] = queue.Queue()
+        self._t = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._t.start()
+
+    def _read(self, stream: object) -> None:
+        for line in stream:  # type: ignore[attr-defined]
+            self.lines.append(line)
+            self._q.put(line)
+
+    def wait_for(self, text: str, timeout: float) -> str:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                line = self._q.get(timeout=max(end - time.monotonic(), 0.01))
+            except queue.Empty:
+                break
+            if text in line:
+                return line
+        pytest.fail(f"no line with {text!r} within {timeout:g} s; saw:\n"
+                    + "".join(self.lines[-30:]))
+
+
+@contextlib.contextmanager
+def _service(*args: str) -> Iterator[tuple[subprocess.Popen[str], _Lines]]:
+    proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", "--idle",
+                             "--no-progress", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        yield proc, _Lines(proc.stderr)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)
+        for stream in (proc.stdout, proc.stderr):
+            if stream:
+                stream.close()
+
+
+def _mission_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "rovpilot", "mission", *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_upload_start_follow_and_find_the_log(start_sim, tmp_path: Path, line_mission) -> None:
+    from rovpilot.cli.run import world_for
+    from rovpilot.mission import loads_mission
+
+    text = line_mission(hold=1.0)
+    world = tmp_path / "world.toml"
+    world.write_text(world_for(loads_mission(text)))
+    sim = start_sim("--world", str(world))
+    url = f"tcp:127.0.0.1:{sim.tcp_port}"
+    good = tmp_path / "line.toml"
+    good.write_text(text)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(line_mission(speed=-0.5))
+    missions, logs = tmp_path / "missions", tmp_path / "logs"
+    with _service("--connect", url, "--configure", "--anchor", "config", "--mission-dir",
+                  str(missions), "--log-dir", str(logs)) as (proc, err):
+        err.wait_for("found; idle", 20)
+        up = _mission_cli("upload", str(good), "--connect", url)
+        assert up.returncode == 0, up.stdout + up.stderr
+        assert "confirmed by the vehicle" in up.stdout
+        assert (missions / "line.toml").read_text() == text
+
+        refused = _mission_cli("upload", str(bad), "--connect", url)
+        assert refused.returncode == 1, refused.stdout + refused.stderr
+        assert "bad.toml:" in refused.stdout and "speed" in refused.stdout, refused.stdout
+        assert not (missions / "bad.toml").exists()
+
+        listed = _mission_cli("list", "--connect", url)
+        assert listed.returncode == 0 and "line.toml" in listed.stdout
+        assert "bad.toml" not in listed.stdout
+
+        absent = _mission_cli("start", "nothing.toml", "--connect", url)
+        assert absent.returncode == 1 and "not in the vehicle's library" in absent.stdout
+
+        idle_pause = _mission_cli("pause", "--connect", url)
+        assert idle_pause.returncode == 1 and "denied" in idle_pause.stdout
+
+        run = _mission_cli("start", "line.toml", "--connect", url, "--wait", "120",
+                           timeout=150)
+        assert run.returncode == 0, run.stdout + run.stderr
+        assert "start line.toml: accepted" in run.stdout
+        assert "idle after line.toml: completed" in run.stdout, run.stdout
+
+        status = _mission_cli("status", "--connect", url)
+        assert status.returncode == 0 and ": idle, standby" in status.stdout, status.stdout
+
+        (folder,) = [p for p in logs.iterdir() if p.is_dir()]
+        deadline = time.monotonic() + 60
+        while not (folder / "deviation.txt").exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert (folder / "deviation.txt").read_text().strip(), "no deviation table"
+        assert sorted(folder.glob("run_*.mcap")), "no log"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(20) == 0
+    from rovpilot.analysis.run import analyze_run
+
+    analysis, _ = analyze_run(sorted(folder.glob("run_*.mcap")))
+    assert analysis["mission"]["name"] == "short-line"

@@ -1,0 +1,196 @@
+"""The service's parts without a vehicle: mission library and start codes, log retention
+and the free-space floor, sd_notify, the [service] configuration table."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rovpilot.daemon.library import MissionLibrary, is_mission_name, name_code
+from rovpilot.daemon.logstore import LogStore
+from rovpilot.daemon.notify import Notifier
+from rovpilot.daemon.settings import (
+    EXAMPLE,
+    Config,
+    ServiceSettings,
+    config_search_path,
+    find_config,
+    load_config,
+)
+from rovpilot.exceptions import ConfigError
+
+
+# --- the library ---------------------------------------------------------------------------
+
+def test_library_orders_names_and_resolves_start_codes(tmp_path: Path, line_mission) -> None:
+    lib = MissionLibrary(tmp_path / "missions")
+    for name in ("b.toml", "a.toml", "Z.toml"):
+        (lib.folder / name).write_text(line_mission())
+    (lib.folder / ".hidden.toml").write_text(line_mission())
+    (lib.folder / "notes.txt").write_text("x")
+    (lib.folder / "sub.toml").mkdir()
+    (lib.folder / "link.toml").symlink_to(lib.folder / "a.toml")
+    assert lib.names() == ["Z.toml", "a.toml", "b.toml"]  # UTF-8 byte order, files only
+    assert lib.resolve(1, name_code("a.toml")) == "a.toml"
+    assert lib.resolve(1, 0) == "a.toml"  # 0: no check
+    with pytest.raises(ValueError, match="not the one asked for"):
+        lib.resolve(1, name_code("b.toml"))
+    with pytest.raises(ValueError, match="out of range"):
+        lib.resolve(3, 0)
+    request = lib.start(2, name_code("b.toml"))
+    assert request.name == "b.toml" and request.mission.source.endswith("b.toml")
+
+
+def test_library_validation_names_the_senders_file(tmp_path: Path, line_mission) -> None:
+    lib = MissionLibrary(tmp_path)
+    assert lib.validate("good.toml", line_mission().encode()) is None
+    bad = line_mission(speed=-1.0).encode()
+    assert bad != line_mission().encode()
+    reason = lib.validate("bad.toml", bad)
+    assert reason is not None and reason.startswith("bad.toml:") and "speed" in reason
+    assert lib.validate("x.toml", b"\xff\xfe").startswith("x.toml: file: not UTF-8")
+
+
+@given(st.text(max_size=40))
+def test_name_codes_fit_a_float_and_names_are_plain(name: str) -> None:
+    code = name_code(name)
+    assert 1 <= code < 2**24 and float(code) == code  # exact in a float32 parameter
+    if is_mission_name(name):
+        assert name.endswith(".toml") and "/" not in name and not name.startswith(".")
+
+
+# --- logs ----------------------------------------------------------------------------------
+
+def _run(folder: Path, name: str, size: int, age_days: float, now: float) -> Path:
+    run = folder / name
+    run.mkdir()
+    (run / "run_0000.mcap").write_bytes(b"\0" * size)
+    t = now - age_days * 86400
+    os.utime(run, (t, t))
+    return run
+
+
+def test_retention_removes_old_runs_then_the_oldest_beyond_the_size(tmp_path: Path) -> None:
+    now = time.time()
+    store = LogStore(tmp_path, keep_days=10, max_bytes=2500, min_free_bytes=0)
+    _run(tmp_path, "ancient", 100, 30, now)
+    _run(tmp_path, "old", 1000, 5, now)
+    _run(tmp_path, "mid", 1000, 3, now)
+    newest = _run(tmp_path, "new", 1000, 1, now)
+    (tmp_path / "README").write_text("not a run")
+    (tmp_path / "empty").mkdir()
+    pruned = store.prune(now)
+    assert pruned.removed == ("ancient", "old") and pruned.freed == 1100
+    assert sorted(p.name for p in store.runs()) == ["mid", "new"]
+    assert (tmp_path / "README").exists() and (tmp_path / "empty").exists()
+    assert store.prune(now, keep=newest).removed == ()
+
+
+def test_free_space_floor_and_fresh_run_names(tmp_path: Path) -> None:
+    assert LogStore(tmp_path, 1, 1e9, 0).can_record()
+    assert not LogStore(tmp_path, 1, 1e9, 1e18).can_record()  # an exabyte is never free
+    store = LogStore(tmp_path, 1, 1e9, 0)
+    first = store.new_run("line", "20261216-120000")
+    first.mkdir()
+    assert store.new_run("line", "20261216-120000").name == "line-20261216-120000-2"
+
+
+# --- sd_notify -----------------------------------------------------------------------------
+
+def test_notifier_speaks_the_systemd_protocol(tmp_path: Path) -> None:
+    path = tmp_path / "notify.sock"
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    server.bind(str(path))
+    server.settimeout(2.0)
+    try:
+        n = Notifier({"NOTIFY_SOCKET": str(path), "WATCHDOG_USEC": "4000000"})
+        assert n.enabled and n.watchdog_s == 4.0
+        n.notify(READY=1, STATUS="idle")
+        assert server.recv(4096) == b"READY=1\nSTATUS=idle"
+        n.watchdog(100.0)
+        n.watchdog(101.0)  # within half the interval: no second ping
+        n.watchdog(102.0)
+        assert server.recv(4096) == b"WATCHDOG=1"
+        assert server.recv(4096) == b"WATCHDOG=1"
+        n.close()
+        assert n.sent == 3 and n.failures == 0
+    finally:
+        server.close()
+
+
+def test_notifier_outside_systemd_and_with_a_dead_socket(tmp_path: Path) -> None:
+    quiet = Notifier({})
+    assert not quiet.enabled and not quiet.notify(READY=1) and quiet.watchdog_s is None
+    other = Notifier({"NOTIFY_SOCKET": str(tmp_path / "x"), "WATCHDOG_USEC": "1000",
+                      "WATCHDOG_PID": "1"})
+    assert other.watchdog_s is None  # the watchdog is another process's
+    assert not other.notify(READY=1) and other.failures == 1  # nobody listens: counted
+
+
+# --- configuration -------------------------------------------------------------------------
+
+def test_example_loads_as_the_defaults(tmp_path: Path) -> None:
+    path = tmp_path / "rovpilot.toml"
+    path.write_text(EXAMPLE)
+    cfg = load_config(path)
+    assert cfg.daemon == Config().daemon and cfg.service == ServiceSettings()
+    assert cfg.source == str(path)
+
+
+def test_service_table_errors_have_file_line_field(tmp_path: Path) -> None:
+    path = tmp_path / "bad.toml"
+    for text, where, line in (
+            ('[service]\nmax_missions = 2.5\n', "service.max_missions", 2),
+            ('[service]\n\nconnect = "ftp:x"\n', "service.connect", 3),
+            ('[service]\ncontroller = "lqr"\n', "service.controller", 2),
+            ('[service]\nlog_keep_days = -1.0\n', "service.log_keep_days", 2),
+            ('[service]\nlogs = "x"\n', "service.logs", 2),
+            ('[services]\n', "services", 1)):
+        path.write_text(text)
+        with pytest.raises(ConfigError) as err:
+            load_config(path)
+        assert f"{path}:{line}: {where}:" in str(err.value), str(err.value)
+
+
+def test_config_search_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    assert config_search_path() == [] and find_config(None) is None  # tests: "none"
+    mine = tmp_path / "mine.toml"
+    monkeypatch.setenv("ROVPILOT_CONFIG", str(mine))
+    assert find_config(None) == mine  # named but missing: reported when read
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(find_config(None))
+    monkeypatch.delenv("ROVPILOT_CONFIG")
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
+    assert config_search_path()[0] == tmp_path / "rovpilot" / "rovpilot.toml"
+    assert find_config("explicit.toml") == Path("explicit.toml")
+
+
+_SERVICE_KEYS = [f for f in ServiceSettings.__dataclass_fields__]
+
+
+@given(st.sampled_from(_SERVICE_KEYS),
+       st.one_of(st.integers(-10**30, 10**30), st.floats(allow_nan=True), st.text(max_size=8),
+                 st.booleans(), st.lists(st.floats(), max_size=3)))
+def test_any_service_value_gives_a_clean_error_or_settings(key: str, value: object) -> None:
+    import tempfile
+
+    import tomli_w
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "s.toml"
+        try:
+            path.write_text(tomli_w.dumps({"service": {key: value}}))
+        except (TypeError, ValueError):
+            return
+        try:
+            cfg = load_config(path)
+        except ConfigError as exc:
+            assert str(path) in str(exc) and f"service.{key}" in str(exc)
+        else:
+            assert isinstance(cfg.service, ServiceSettings)

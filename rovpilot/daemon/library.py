@@ -14,22 +14,17 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from rovpilot.mission import Mission, MissionError, load_mission, loads_mission
+from rovpilot.ftp.paths import is_mission_name
+from rovpilot.ftp.validate import mission_validator
+from rovpilot.mission import Mission, load_mission
 
-#: Mission files are named like this: ``*.toml``, no folders, not hidden.
-SUFFIX = ".toml"
+__all__ = ["MissionLibrary", "StartRequest", "is_mission_name", "name_code"]
 
 
 def name_code(name: str) -> int:
     """The 24-bit check code of a mission file name (CRC-32 of its UTF-8, low 24 bits;
     never 0, which means "no check")."""
     return (zlib.crc32(name.encode()) & 0xFFFFFF) or 1
-
-
-def is_mission_name(name: str) -> bool:
-    """A plain, visible ``*.toml`` file name (no folder part)."""
-    return (name.endswith(SUFFIX) and len(name) > len(SUFFIX) and not name.startswith(".")
-            and "/" not in name and "\\" not in name and "\x00" not in name)
 
 
 @dataclass(frozen=True)
@@ -46,25 +41,15 @@ class MissionLibrary:
     def __init__(self, folder: Path) -> None:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
+        #: ``validate(name, data)``: None, or the file's errors as ``name:line: field:
+        #: reason`` lines (the name is the sender's, not a temporary file's)
+        self.validate = mission_validator()
 
     def names(self) -> list[str]:
         """The missions, in library order (sorted by UTF-8 bytes)."""
         found = [p.name for p in self.folder.iterdir()
                  if is_mission_name(p.name) and p.is_file() and not p.is_symlink()]
         return sorted(found, key=lambda n: n.encode())
-
-    def validate(self, name: str, data: bytes) -> str | None:
-        """None when ``data`` is a valid mission file, else its errors as
-        ``name:line: field: reason`` lines (the name is the sender's, not a temp file's)."""
-        try:
-            text = data.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            return f"{name}: file: not UTF-8 text: {exc}"
-        try:
-            loads_mission(text, source=name)
-        except MissionError as exc:
-            return str(exc)
-        return None
 
     def resolve(self, index: int, check: int) -> str:
         """The name a start command means; ValueError saying why none."""

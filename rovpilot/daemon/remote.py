@@ -6,8 +6,8 @@ on the vehicle (the autopilot, mavlink-router).
 Every call returns a ``RemoteAnswer``: ``ok``, what the vehicle said (``lines``: the
 daemon's STATUSTEXTs received meanwhile, FTP results, COMMAND_ACK results), and whether it
 said nothing at all (``timed_out``). An upload counts only when the file is in the library
-afterwards with the CRC-32 of the local file (``CalcFileCRC32``): a file the daemon's
-validator refused is absent, and its reason arrives as STATUSTEXT.
+afterwards with the CRC-32 of the local file (``CalcFileCRC32``, ArduPilot's variant): a
+file the daemon's validator refused is absent, and its reason arrives as STATUSTEXT.
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ from __future__ import annotations
 import contextlib
 import struct
 import time
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from rovpilot.daemon.library import is_mission_name, name_code
+from rovpilot.ftp.protocol import crc32
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 MAV_TYPE_GCS = 6
@@ -186,7 +186,7 @@ class RemoteDaemon:
             ret = ftp.process_ftp_reply("CreateFile", timeout=max(self.timeout, 5.0))
         self._pump(0.3)  # the validator's verdict travels as STATUSTEXT
         crc, err = self.crc_of(name)
-        want = zlib.crc32(data)
+        want = crc32(data)  # as ArduPilot's CalcFileCRC32 computes it
         if crc == want:
             return self._answer(True, start, f"uploaded {name}: {len(data)} bytes in "
                                 f"{time.monotonic() - t0:.2f} s, CRC-32 0x{want:08x} "

@@ -123,7 +123,10 @@ def test_upload_start_follow_and_find_the_log(start_sim, tmp_path: Path, line_mi
         assert sorted(folder.glob("run_*.mcap")), "no log"
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(20) == 0
-    from rovpilot.analysis.run import analyze_run
+    import json
 
-    analysis, _ = analyze_run(sorted(folder.glob("run_*.mcap")))
-    assert analysis["mission"]["name"] == "short-line"
+    report = json.loads((folder / "result.json").read_text())
+    assert report["mission"] == "line.toml" and report["result"] == "completed"
+    assert report["analysis"]["samples"] > 100
+    assert max(report["analysis"]["max_deviation"]) < 0.15, report["analysis"]
+    assert any("stored line.toml" in line for line in err.lines)  # the journal has it too

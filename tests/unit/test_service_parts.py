@@ -25,7 +25,6 @@ from rovpilot.daemon.settings import (
 )
 from rovpilot.exceptions import ConfigError
 
-
 # --- the library ---------------------------------------------------------------------------
 
 def test_library_orders_names_and_resolves_start_codes(tmp_path: Path, line_mission) -> None:

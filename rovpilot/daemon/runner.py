@@ -291,8 +291,7 @@ class Daemon:
     def status(self, text: str, severity: int = 6) -> None:
         """A STATUSTEXT from our component (ground stations show it; MAV_SEVERITY 6 info,
         4 warning, 2 critical): what the daemon is doing, at every transition."""
-        self.link.send(mavlink.MAVLink_statustext_message(
-            severity, f"rovpilot: {text}"[:50].encode(), 0, 0))
+        self.link.statustext(f"rovpilot: {text}", severity)
 
     def check(self, line: str) -> None:
         """One start-up check result: printed, kept, logged."""

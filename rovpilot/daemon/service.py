@@ -97,7 +97,6 @@ class Service:
         self._autopilot_seen = False
         self._silent = False
         self._next_status = -math.inf
-        self._text_id = 0
         link.sink = self._on_message
         link.on_heartbeat = lambda now: self.notifier.watchdog(self.clock())
 
@@ -172,16 +171,9 @@ class Service:
         return MAV_RESULT_ACCEPTED, f"starting {request.name}"
 
     def status(self, text: str, severity: int = SEVERITY_INFO) -> None:
-        """A STATUSTEXT from our component (a GCS shows it) and a journal line. A text
-        longer than one message goes out in 50-byte chunks sharing a MAVLink 2 ``id``
-        (chunk_seq 0, 1, ...), as ground stations reassemble them; at most 4 chunks."""
+        """A STATUSTEXT from our component (a GCS shows it) and a journal line."""
         self.say(text)
-        data = f"rovpilot: {text}".encode()[:200]
-        chunks = [data[i:i + 50] for i in range(0, len(data), 50)]
-        self._text_id = self._text_id % 65535 + 1
-        for seq, chunk in enumerate(chunks):
-            self.link.send(mavlink.MAVLink_statustext_message(
-                severity, chunk, self._text_id if len(chunks) > 1 else 0, seq))
+        self.link.statustext(f"rovpilot: {text}", severity)
 
     def request_stop(self, reason: str) -> None:
         """End the service (signal handlers call this); a flying mission stops first."""

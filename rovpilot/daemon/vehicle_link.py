@@ -79,6 +79,7 @@ class VehicleLink:
         self.on_heartbeat: Callable[[float], None] | None = None
         self.sink: Sink | None = None
         self.closed_reason = ""
+        self._text_id = 0
         self.hub.open(endpoint_of(url))
 
     def _on_link(self, link: Link) -> None:
@@ -113,6 +114,17 @@ class VehicleLink:
                 3))
             if self.on_heartbeat is not None:
                 self.on_heartbeat(now)
+
+    def statustext(self, text: str, severity: int = 6) -> None:
+        """A STATUSTEXT from our component (MAV_SEVERITY: 2 critical, 4 warning, 6 info).
+        A text longer than one message goes out in 50-byte chunks sharing a MAVLink 2
+        ``id`` (chunk_seq 0, 1, ...), which ground stations reassemble; at most 4."""
+        data = text.encode()[:200]
+        chunks = [data[i:i + 50] for i in range(0, len(data), 50)] or [b""]
+        self._text_id = self._text_id % 65535 + 1
+        for seq, chunk in enumerate(chunks):
+            self.send(mavlink.MAVLink_statustext_message(
+                severity, chunk, self._text_id if len(chunks) > 1 else 0, seq))
 
     def override(self, channels: Sequence[int], pwm: Sequence[int]) -> None:
         """RC_CHANNELS_OVERRIDE with ``pwm`` (us) on RC ``channels`` (9..16); the other

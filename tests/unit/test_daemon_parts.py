@@ -414,3 +414,65 @@ def test_config_and_doctor_bad_inputs_are_one_line(tmp_path, capsys) -> None:
         port = s.getsockname()[1]  # nobody listens there
     assert main(["doctor", "--connect", f"tcp:127.0.0.1:{port}"]) == 3
     assert "cannot connect" in capsys.readouterr().err
+
+
+def test_a_full_disk_stops_recording_once_and_the_loop_flies_on(tmp_path: Path,
+                                                                  monkeypatch) -> None:
+    """The log's file system is full (writes go to /dev/full: ENOSPC from the kernel): the
+    recorder's writer stops, every later sample is dropped and counted, the daemon says
+    so once (its output and a STATUSTEXT) and every period still runs; closing the log
+    reports the failure instead of raising."""
+    import builtins
+
+    from rovpilot.daemon.clock import Tick
+    from rovpilot.daemon.flight import close_log, open_log
+    from rovpilot.daemon.runner import Daemon
+    from rovpilot.record import recorder as recorder_module
+
+    if not Path("/dev/full").exists():
+        pytest.skip("needs /dev/full")
+    monkeypatch.setattr(recorder_module, "open",
+                        lambda path, mode: builtins.open("/dev/full", mode), raising=False)
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    said: list[str] = []
+    try:
+        link = VehicleLink(f"tcp:127.0.0.1:{srv.getsockname()[1]}", time.monotonic)
+        peer, _ = srv.accept()
+        rec, loop_rec = open_log(tmp_path / "log", mission="m", controller="mdsmac",
+                                 vehicle="paper-rov", seed=0, lockstep=False)
+        mission = loads_mission(MISSION)
+        d = Daemon(mission, DaemonSettings(), link, params=load_vehicle("paper-rov"),
+                   recorder=loop_rec, say=said.append)
+        d.navigator.reset(0.0, mission.start)
+        periods = 0
+        deadline = time.monotonic() + 10.0
+        while not d.log_failed and time.monotonic() < deadline:
+            t = periods * 0.02
+            est = d.navigator.estimate(t)
+            out = d.step(t, est)
+            wall = time.monotonic()
+            d._record_step(t, Tick(t, t, wall), None, est, out, 1e-4, wall)
+            periods += 1
+            time.sleep(0.002)
+        assert d.log_failed, "the writer never hit the full disk"
+        for k in range(50):  # the loop goes on; nothing more is said
+            t = (periods + k) * 0.02
+            est = d.navigator.estimate(t)
+            d._record_step(t, Tick(t, t, time.monotonic()), None, est, d.step(t, est), 1e-4,
+                           time.monotonic())
+        stopped = [s for s in said if s.startswith("recording stopped")]
+        assert len(stopped) == 1 and "No space left on device" in stopped[0], said
+        assert rec.dropped > 0
+        assert not close_log(rec, said.append)
+        assert "writer failed" in said[-1]
+        peer.settimeout(2.0)
+        texts = [x.text for x in mavlink.MAVLink(None).parse_buffer(peer.recv(65536)) or []
+                 if x.get_type() == "STATUSTEXT"]
+        assert "rovpilot: recording stopped: No space left on device" in "".join(texts), texts
+        assert len(texts) == 2  # one text in two 50-byte chunks
+        peer.close()
+        link.close()
+    finally:
+        srv.close()

@@ -128,10 +128,10 @@ class Service:
         for payload in reply.payloads:
             link.send(mavlink.MAVLink_file_transfer_protocol_message(
                 0, sender[0], sender[1], list(payload)))
-        for severity, text in reply.notices:
-            self.status(text, severity)
-        for text in reply.events:
-            self.say(f"ftp: {text}")
+        for severity, text in reply.notices:  # for the sender's ground station
+            link.statustext(f"rovpilot: {text}", severity)
+        for text in reply.events:  # for the journal and the flight's log
+            self.say(text)
             if self.daemon is not None:
                 self.daemon.event(self.daemon.driver.now(), "ftp", text)
         return True

@@ -130,3 +130,77 @@ def test_upload_start_follow_and_find_the_log(start_sim, tmp_path: Path, line_mi
     assert report["analysis"]["samples"] > 100
     assert max(report["analysis"]["max_deviation"]) < 0.15, report["analysis"]
     assert any("stored line.toml" in line for line in err.lines)  # the journal has it too
+
+
+def _mavproxy() -> str | None:
+    import importlib.util
+    import shutil
+
+    if importlib.util.find_spec("MAVProxy") is None:
+        return None
+    here = Path(sys.executable).parent / "mavproxy.py"
+    return shutil.which("mavproxy.py") or (str(here) if here.exists() else None)
+
+
+@pytest.mark.skipif(_mavproxy() is None, reason="MAVProxy is not installed (pip install "
+                                                "'.[gcs]')")
+def test_mavproxy_uploads_and_starts_a_mission(start_sim, tmp_path: Path,
+                                               line_mission) -> None:
+    """A ground station no one here wrote: MAVProxy on its own link to the autopilot,
+    ``ftp put`` to the daemon's component (a good file lands, a bad one is refused and
+    MAVProxy prints the daemon's reason), ``long MISSION_START`` starts it, MAVProxy shows
+    the daemon's status texts."""
+    from rovpilot.cli.run import world_for
+    from rovpilot.daemon.library import name_code
+    from rovpilot.mission import loads_mission
+
+    text = line_mission(to=(5.0, 2.0))
+    world = tmp_path / "world.toml"
+    world.write_text(world_for(loads_mission(text)))
+    sim = start_sim("--world", str(world))
+    good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
+    good.write_text(text)
+    bad.write_text(line_mission(speed=0.0))
+    missions = tmp_path / "missions"
+    exe = _mavproxy()
+    assert exe is not None
+    with _service("--connect", f"tcp:127.0.0.1:{sim.tcp_port}", "--configure", "--anchor",
+                  "config", "--mission-dir", str(missions), "--log-dir",
+                  str(tmp_path / "logs")) as (proc, err):
+        err.wait_for("found; idle", 20)
+        gcs = subprocess.Popen(
+            [exe, f"--master=tcp:127.0.0.1:{sim.tcp_port}", "--source-system=253",
+             "--target-system=255", "--target-component=191",
+             "--default-modules=ftp,cmdlong", f"--state-basedir={tmp_path}",
+             f"--logfile={tmp_path / 'gcs.tlog'}"],
+            cwd=tmp_path, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True)
+        out = _Lines(gcs.stdout)
+        try:
+            assert gcs.stdin is not None
+            time.sleep(2.0)  # MAVProxy's start-up
+            gcs.stdin.write(f"ftp put {good} /mp.toml\n")
+            gcs.stdin.flush()
+            err.wait_for("stored mp.toml", 30)  # (MAVProxy reads commands from stdin)
+            gcs.stdin.write(f"ftp put {bad} /mp_bad.toml\n")
+            gcs.stdin.flush()
+            out.wait_for("mp_bad.toml:", 30)  # the daemon's reason, shown by MAVProxy
+            assert not (missions / "mp_bad.toml").exists()
+            gcs.stdin.write(f"long MISSION_START 0 {name_code('mp.toml')}\n")
+            gcs.stdin.flush()
+            err.wait_for("idle after mp.toml: completed", 120)
+            out.wait_for("idle after mp.toml", 10)  # MAVProxy showed it too
+        finally:
+            gcs.terminate()
+            try:
+                gcs.wait(10)
+            except subprocess.TimeoutExpired:
+                gcs.kill()
+                gcs.wait(5)
+            for stream in (gcs.stdin, gcs.stdout):
+                if stream:
+                    stream.close()
+        reason = next(line for line in out.lines if "mp_bad.toml:" in line)
+        assert "speed" in reason, reason
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(20) == 0

@@ -432,7 +432,8 @@ def test_a_full_disk_stops_recording_once_and_the_loop_flies_on(tmp_path: Path,
     if not Path("/dev/full").exists():
         pytest.skip("needs /dev/full")
     monkeypatch.setattr(recorder_module, "open",
-                        lambda path, mode: builtins.open("/dev/full", mode), raising=False)
+                        lambda path, mode: builtins.open("/dev/full", mode),  # noqa: SIM115
+                        raising=False)
     srv = socket.socket()
     srv.bind(("127.0.0.1", 0))
     srv.listen(1)

@@ -29,17 +29,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p = subparsers.add_parser(
         "doctor", help="check a vehicle before the first dive: heartbeat, GCS id, servo "
                        "functions, override timeout, streams, outputs, time sync, disk")
-    p.add_argument("--connect", metavar="URL", required=True,
-                   help="autopilot connection (as for `rovpilot run`)")
-    p.add_argument("--vehicle", default="bluerov2-heavy",
-                   help="vehicle preset or file: its channel map is checked "
-                        "(default bluerov2-heavy)")
-    p.add_argument("--config", metavar="FILE", help="daemon settings ([daemon] table)")
+    p.add_argument("--connect", metavar="URL",
+                   help="autopilot connection (as for `rovpilot run`; default: the "
+                        "configuration's [service] connect)")
+    p.add_argument("--vehicle", default=None,
+                   help="vehicle preset or file: its channel map is checked (default: the "
+                        "configuration's, else bluerov2-heavy)")
+    p.add_argument("--config", metavar="FILE",
+                   help="configuration file (default: as for `rovpilot run`)")
     p.add_argument("--system-id", type=int, help="our MAVLink system id (default 255)")
     p.add_argument("--component-id", type=int, help="our component id (default 191)")
     p.add_argument("--lockstep", action="store_true",
                    help="the autopilot is firmware_sim in --lockstep")
-    p.add_argument("--log-dir", default="logs", help="where logs will go (disk check)")
+    p.add_argument("--log-dir", default=None, help="where logs will go (disk check; "
+                                                   "default: the configuration's log_dir)")
     p.add_argument("--json", action="store_true", help="print the checks as JSON")
     p.set_defaults(func=run)
 
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from rovpilot.daemon.doctor import examine
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.runner import Daemon
-    from rovpilot.daemon.settings import DaemonSettings, load_settings
+    from rovpilot.daemon.settings import find_config, load_config
     from rovpilot.daemon.vehicle_link import VehicleLink
     from rovpilot.exceptions import ConfigError
     from rovpilot.mission import loads_mission
@@ -61,23 +64,31 @@ def run(args: argparse.Namespace) -> int:
     overrides: dict[str, Any] = {"system_id": args.system_id,
                                  "component_id": args.component_id}
     try:
-        params = load_vehicle(args.vehicle)
-        settings = (load_settings(args.config, **overrides) if args.config else
-                    DaemonSettings(**{k: v for k, v in overrides.items() if v is not None}))
+        config = load_config(find_config(args.config), daemon=overrides,
+                             service={"connect": args.connect, "vehicle": args.vehicle,
+                                      "log_dir": args.log_dir})
+        params = load_vehicle(config.service.vehicle or "bluerov2-heavy")
     except (ConfigError, ValueError) as exc:
         print(f"rovpilot doctor: {exc}", file=sys.stderr)
+        return ExitCode.USAGE
+    settings = config.daemon
+    url = config.service.connect
+    if not url:
+        print("rovpilot doctor: no vehicle to check: give --connect URL (or [service] "
+              "connect in the configuration)", file=sys.stderr)
         return ExitCode.USAGE
     preset = params.name if params.name in list_presets() else "paper-rov"
     mission = loads_mission(_PROBE.format(vehicle=preset), "<doctor>")
     try:
-        link = VehicleLink(args.connect, time.monotonic, system_id=settings.system_id,
+        link = VehicleLink(url, time.monotonic, system_id=settings.system_id,
                            component_id=settings.component_id)
     except (ConnectionError, OSError, ValueError) as exc:
         print(f"rovpilot doctor: {exc}", file=sys.stderr)
         return ExitCode.STARTUP
     try:
         daemon = Daemon(mission, settings, link, params=params, lockstep=args.lockstep)
-        results = examine(daemon, Path(args.log_dir))
+        results = examine(daemon, config.service.logs if args.log_dir is None and
+                          config.source else Path(args.log_dir or "logs"))
     finally:
         link.close()
     ok = all(r.ok for r in results)

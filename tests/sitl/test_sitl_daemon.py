@@ -432,7 +432,7 @@ def test_doctor_reports_every_check_and_changes_nothing(start_sim, connect) -> N
 @pytest.mark.parametrize(("args", "code", "words"), [
     (["--realtime", "--speedup", "0"], 3, "the built-in firmware_sim did not start"),
     (["--rate", "0.1"], 2, "rate_hz: must be 1..400 Hz"),
-    (["--connect", "http://x"], 3, "expected tcp:HOST:PORT"),
+    (["--connect", "http://x"], 2, "expected tcp:HOST:PORT"),
 ])
 def test_bad_run_arguments_give_one_line_and_a_code(args: list[str], code: int,
                                                     words: str) -> None:

@@ -76,6 +76,10 @@ class _Session:
     written: bytearray  # one byte per file byte, 1 where a write landed (write sessions)
     last_used: float
     failed: str | None = None
+    writes: int = 0  # WriteFile requests that landed
+    max_write: int = 0  # the longest of them (bytes)
+    tail_end: int = 0  # end offset of the write reaching furthest
+    tail_size: int = 0  # and its size
 
 
 @dataclass
@@ -175,15 +179,24 @@ class MissionFtpServer:
         return reply
 
     def expire(self, now: float) -> list[str]:
-        """Drop sessions idle longer than ``session_timeout_s`` (unfinished uploads are
-        discarded), forget old cached replies and remove leftover staging files. Returns
-        log lines."""
+        """Drop sessions idle longer than ``session_timeout_s``, forget old cached
+        replies and remove leftover staging files. An idle upload is discarded unless it
+        is provably complete (no holes, short last block: only its TerminateSession was
+        lost), which is then validated and stored as on TerminateSession. Returns log
+        lines (notices have no one to go to)."""
         self._last_expire = now
         events = []
         for sid, session in list(self._sessions.items()):
             if now - session.last_used > self.session_timeout_s:
                 del self._sessions[sid]
                 self._counts["sessions_expired"] += 1
+                if self._provably_complete(session):
+                    events.append(f"ftp: session {sid} ({session.name}, {session.sender}) "
+                                  f"idle with a complete upload: closing it")
+                    done = FtpReply()
+                    self._commit(session, done)
+                    events += done.events
+                    continue
                 what = "upload discarded" if session.writing else "read closed"
                 events.append(f"ftp: session {sid} ({session.name}, {session.sender}) "
                               f"idle: {what}")
@@ -231,10 +244,11 @@ class MissionFtpServer:
                    ) -> None:
         session = self._own_session(req, sender, now, writing=None)
         del self._sessions[session.sid]
-        if session.writing:
-            self._commit(req, session, reply)
-        else:
+        refused = self._commit(session, reply) if session.writing else None
+        if refused is None:
             reply.payloads.append(reply_to(req).encode())
+        else:
+            reply.payloads.append(self._nak(req, refused[0], refused[1]))
 
     def _reset(self, req: FtpPacket, sender: Sender, now: float, reply: FtpReply) -> None:
         closed = [sid for sid, s in self._sessions.items() if s.sender == sender]
@@ -328,6 +342,10 @@ class MissionFtpServer:
             session.written += bytes(grow)
         session.data[req.offset:end] = req.data
         session.written[req.offset:end] = b"\1" * req.size
+        session.writes += 1
+        session.max_write = max(session.max_write, req.size)
+        if end >= session.tail_end:
+            session.tail_end, session.tail_size = end, req.size
         reply.payloads.append(reply_to(req).encode())
 
     def _remove(self, req: FtpPacket, sender: Sender, now: float, reply: FtpReply) -> None:
@@ -375,7 +393,9 @@ class MissionFtpServer:
 
     # -- uploads --------------------------------------------------------------------
 
-    def _commit(self, req: FtpPacket, session: _Session, reply: FtpReply) -> None:
+    def _commit(self, session: _Session, reply: FtpReply) -> tuple[Err, int | None] | None:
+        """Check, validate and store a finished upload. Returns None when stored, else
+        the NAK (error, errno); notices and events go to ``reply``."""
         name, data = session.name, bytes(session.data)
         reason = session.failed
         quiet = reason is not None  # its notice went with the write that failed
@@ -395,7 +415,6 @@ class MissionFtpServer:
                 reason = f"{name}: validator failed: {type(exc).__name__}: {exc}"
         if reason is not None:
             self._counts["files_rejected"] += 1
-            reply.payloads.append(self._nak(req, Err.FAIL))
             lines = [line for line in str(reason).splitlines() if line.strip()] or [name]
             if not quiet:
                 shown = lines[:MAX_NOTICE_LINES]
@@ -405,20 +424,27 @@ class MissionFtpServer:
                 reply.notices += [(SEVERITY_ERROR, line) for line in shown]
             reply.events.append(f"ftp: rejected upload of {name} from {session.sender} "
                                 f"({len(data)} bytes): {lines[0]}")
-            return
+            return Err.FAIL, None
         try:
             self._store(name, data)
         except OSError as exc:
             self._counts["files_rejected"] += 1
-            reply.payloads.append(self._nak(req, Err.FAIL_ERRNO, exc.errno or errno.EIO))
             reply.notices.append((SEVERITY_ERROR, f"{name}: cannot store: {exc.strerror}"))
             reply.events.append(f"ftp: storing {name} failed: {exc}")
-            return
+            return Err.FAIL_ERRNO, exc.errno or errno.EIO
         self._counts["files_written"] += 1
         self._counts["bytes_written"] += len(data)
-        reply.payloads.append(reply_to(req).encode())
         reply.notices.append((SEVERITY_INFO, f"stored {name} ({len(data)} bytes)"))
         reply.events.append(f"ftp: stored {name} ({len(data)} bytes) from {session.sender}")
+        return None
+
+    @staticmethod
+    def _provably_complete(session: _Session) -> bool:
+        """Whether an upload holds the whole file although its TerminateSession never
+        came: written without holes, and its last block is shorter than its longest one
+        (clients write fixed-size blocks, so only the final one is short)."""
+        return (session.writing and session.writes > 0 and session.failed is None
+                and session.written.find(0) < 0 and session.tail_size < session.max_write)
 
     def _store(self, name: str, data: bytes) -> None:
         staging = self.folder / STAGING_DIR

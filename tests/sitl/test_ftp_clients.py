@@ -137,7 +137,7 @@ class Client:
     """pymavlink's own MAVLink FTP client on a udpout connection to ``port``; keeps
     every STATUSTEXT and every FTP NAK it receives."""
 
-    def __init__(self, port: int, idle_s: float = 1.2) -> None:
+    def __init__(self, port: int, idle_s: float = 0.6) -> None:
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}",
                                                source_system=255, source_component=190)
         self.texts: list[str] = []
@@ -158,7 +158,7 @@ class Client:
             ("debug", int, 0), ("pkt_loss_tx", int, 0), ("pkt_loss_rx", int, 0),
             ("max_backlog", int, 5), ("burst_read_size", int, 80), ("write_size", int, 80),
             ("write_qsize", int, 5), ("idle_detection_time", float, idle_s),
-            ("read_retry_time", float, 1.0), ("retry_time", float, 0.5)])
+            ("read_retry_time", float, min(1.0, idle_s - 0.1)), ("retry_time", float, 0.5)])
         self.ftp = mavftp.MAVFTP(self.conn, SYSID, COMPID, settings=settings)
 
     def _hook(self, _conn: object, msg: object) -> None:
@@ -204,11 +204,23 @@ class Client:
 
 
 @pytest.fixture
-def host(tmp_path: Path) -> Iterator[FtpHost]:
-    server = MissionFtpServer(tmp_path / "missions", mission_validator())
-    running = FtpHost(server)
-    yield running
-    running.close()
+def start_host(tmp_path: Path) -> Iterator[Callable[..., FtpHost]]:
+    """Factory: ``start_host(**server_options)`` serves ``tmp_path/missions``."""
+    hosts: list[FtpHost] = []
+
+    def _start(**options: float) -> FtpHost:
+        server = MissionFtpServer(tmp_path / "missions", mission_validator(), **options)
+        hosts.append(FtpHost(server))
+        return hosts[-1]
+
+    yield _start
+    for running in hosts:
+        running.close()
+
+
+@pytest.fixture
+def host(start_host: Callable[..., FtpHost]) -> FtpHost:
+    return start_host()
 
 
 @pytest.fixture
@@ -354,32 +366,42 @@ def test_pymavlink_put_of_10kb_mission(host: FtpHost, client_at, tmp_path: Path)
 
 
 @pytest.mark.slow
-def test_pymavlink_put_through_a_lossy_link(host: FtpHost, client_at,
-                                            tmp_path: Path) -> None:
+def test_pymavlink_put_through_a_lossy_link(start_host, client_at, tmp_path: Path) -> None:
+    """20 % of the datagrams dropped each way (seeded): each upload is stored intact or
+    the client reports failure; never a different file. A lost TerminateSession (the
+    clients send it once) is covered by the server closing the provably complete upload
+    when its session expires (2 s here)."""
+    host = start_host(session_timeout_s=2.0)
     text = GOOD + "".join(f"# padding line {i:04d}\n" for i in range(120))
+    assert len(text) % 80 != 0  # a short last block: an expired upload is provably whole
     local = tmp_path / "lossy.toml"
     local.write_text(text)
     outcomes = []
-    for seed in (1, 2, 3):
+    for seed in (1, 3, 4):  # seeded: a lost TerminateSession, a lost CreateFile, clean
         relay = LossyRelay(host.port, loss=0.2, seed=seed)
         try:
-            client = client_at(relay.port)
+            client = client_at(relay.port, idle_s=3.7)  # pymavlink's default
             before = host.server.stats
+            started = time.monotonic()
             code = client.put(local, f"lossy{seed}.toml", timeout=20.0)
+            elapsed = time.monotonic() - started
             stored = host.server.folder / f"lossy{seed}.toml"
-            landed = _wait_for(stored.exists, timeout=3.0)
+            landed = _wait_for(stored.exists, timeout=4.0)
             if landed:  # accepted: then it is exactly what was sent
                 assert stored.read_bytes() == local.read_bytes()
             else:
                 assert code != 0, "the client reported success but nothing was stored"
             after = host.server.stats
-            outcomes.append((seed, code, landed, relay.dropped, relay.passed,
-                             after["duplicates"] - before["duplicates"]))
+            outcomes.append((seed, int(code), landed, round(elapsed, 2), relay.dropped,
+                             relay.passed, after["duplicates"] - before["duplicates"],
+                             after["sessions_expired"] - before["sessions_expired"]))
         finally:
             relay.close()
-    print("seed, client code, stored, dropped, passed, duplicate requests:", outcomes)
-    assert any(landed for _, _, landed, *_ in outcomes)
-    assert all(dropped > 0 for *_, dropped, _, _ in outcomes)
+    print("seed, client code, stored, put s, dropped, passed, duplicates, expired:",
+          *outcomes, sep="\n  ")
+    assert sum(landed for _, _, landed, *_ in outcomes) >= 2
+    assert all(row[4] > 0 for row in outcomes)
+    assert not list((host.server.folder / ".incoming").glob("*.part"))
 
 
 def _mavproxy() -> str | None:

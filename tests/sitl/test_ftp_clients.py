@@ -6,6 +6,7 @@ FILE_TRANSFER_PROTOCOL messages addressed to it to the server and sends back its
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import logging
 import random
@@ -16,6 +17,7 @@ import subprocess
 import sys
 import threading
 import time
+import zlib
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -412,39 +414,109 @@ def _mavproxy() -> str | None:
         if (Path(sys.executable).parent / "mavproxy.py").exists() else None)
 
 
+class MavProxy:
+    """``mavproxy.py`` as a subprocess driven through its stdin; its output is collected
+    by a thread so a test can wait for a line."""
+
+    def __init__(self, exe: str, port: int, workdir: Path) -> None:
+        self.proc = subprocess.Popen(
+            [exe, f"--master=udpout:127.0.0.1:{port}", "--source-system=255",
+             f"--target-system={SYSID}", f"--target-component={COMPID}",
+             "--default-modules=ftp", f"--state-basedir={workdir}",
+             f"--logfile={workdir / 'mav.tlog'}"],
+            cwd=workdir, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True, bufsize=1)
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+
+    def command(self, text: str) -> None:
+        self.lines.append(f"[{time.monotonic():.2f}] > {text}")
+        assert self.proc.stdin is not None and self.proc.poll() is None, self.output()
+        self.proc.stdin.write(text + "\n")
+        self.proc.stdin.flush()
+
+    def expect(self, text: str, timeout: float = 15.0, after: int = 0) -> int:
+        """Wait for an output line (from line ``after`` on) containing ``text``; returns
+        its index."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for i in range(after, len(self.lines)):
+                if text in self.lines[i]:
+                    return i
+            assert self.proc.poll() is None, "MAVProxy exited:\n" + self.output()
+            time.sleep(0.05)
+        raise AssertionError(f"no {text!r} from MAVProxy:\n" + self.output())
+
+    def output(self) -> str:
+        return "\n".join(self.lines)
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            assert self.proc.stdin is not None
+            self.proc.stdin.close()  # end of input: MAVProxy stops
+        try:
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._reader.join(timeout=5)
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(_mavproxy() is None, reason="MAVProxy is not importable or has no "
                                                 "mavproxy.py (pip install '.[gcs]')")
-def test_mavproxy_ftp_put(host: FtpHost, tmp_path: Path) -> None:
-    good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
+def test_mavproxy_ftp_put_list_get_crc_rename_rm(host: FtpHost, tmp_path: Path) -> None:
+    good, bad, back = tmp_path / "good.toml", tmp_path / "bad.toml", tmp_path / "back.toml"
     good.write_text(GOOD)
     bad.write_text(BAD)
     exe = _mavproxy()
     assert exe is not None
-    proc = subprocess.Popen(
-        [exe, f"--master=udpout:127.0.0.1:{host.port}", "--source-system=255",
-         f"--target-system={SYSID}", f"--target-component={COMPID}", "--daemon",
-         "--default-modules=ftp", f"--state-basedir={tmp_path}",
-         f"--logfile={tmp_path / 'mav.tlog'}",
-         f"--cmd=ftp put {good} /missions/mp.toml; ftp put {bad} /mp_bad.toml; ftp list"],
-        cwd=tmp_path, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
-    stored = host.server.folder / "mp.toml"
+    folder = host.server.folder
+    mavproxy = MavProxy(exe, host.port, tmp_path)
     try:
-        landed = _wait_for(lambda: stored.exists() and host.server.stats["files_rejected"]
-                           >= 1, timeout=30.0)
-        time.sleep(1.0)  # the listing
-    finally:
-        proc.terminate()
-        try:
-            out, _ = proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-    assert landed, out
-    assert stored.read_bytes() == good.read_bytes()
-    assert mission_validator()("mp.toml", stored.read_bytes()) is None
-    assert not (host.server.folder / "mp_bad.toml").exists()
-    assert "mp_bad.toml:16: segment[1].duration" in out  # STATUSTEXT shown by MAVProxy
-    assert "mp.toml" in out.split("Listing")[-1]
+        mavproxy.expect(f"Detected vehicle {SYSID}:{COMPID}")
+        mavproxy.lines.append(f"[{time.monotonic():.2f}] vehicle detected")
+        started = time.monotonic()
+        mavproxy.command(f"ftp put {good} /missions/mp.toml")
+        assert _wait_for(lambda: (folder / "mp.toml").exists(), timeout=15.0)
+        put_s = time.monotonic() - started
+        assert (folder / "mp.toml").read_bytes() == good.read_bytes()
+        mavproxy.expect("stored mp.toml")  # our STATUSTEXT, shown as "AP: ..."
 
+        mavproxy.command(f"ftp put {bad} /mp_bad.toml")
+        mavproxy.expect("rejected mp_bad.toml")
+        mavproxy.expect("mp_bad.toml:16: segment[1].duration: -5 s is out o")
+        assert not (folder / "mp_bad.toml").exists()
+
+        mark = len(mavproxy.lines)
+        mavproxy.command("ftp list /missions")
+        total = mavproxy.expect("Total size", after=mark)
+        listed = [line.split() for line in mavproxy.lines[mark:total]]
+        assert [row[:2] for row in listed if row and row[0].endswith(".toml")] == [
+            ["mp.toml", str(len(GOOD))]]
+
+        mavproxy.command("ftp crc /mp.toml")
+        line = mavproxy.lines[mavproxy.expect("crc: /mp.toml")]
+        assert int(line.split()[2], 16) == zlib.crc32(GOOD.encode(), 0xFFFFFFFF) ^ 0xFFFFFFFF
+
+        mavproxy.command(f"ftp get /mp.toml {back}")
+        assert _wait_for(lambda: back.exists() and back.read_bytes() == good.read_bytes())
+
+        mavproxy.command("ftp rename /mp.toml /mp2.toml")
+        assert _wait_for(lambda: (folder / "mp2.toml").exists())
+        mavproxy.command("ftp rm /mp2.toml")
+        assert _wait_for(lambda: not (folder / "mp2.toml").exists())
+        assert [p.name for p in folder.iterdir() if p.is_file()] == []
+        print(f"MAVProxy put {len(GOOD)} bytes in {put_s:.2f} s (command to file on disk)")
+    finally:
+        mavproxy.close()

@@ -370,39 +370,51 @@ def test_pymavlink_put_of_10kb_mission(host: FtpHost, client_at, tmp_path: Path)
 @pytest.mark.slow
 def test_pymavlink_put_through_a_lossy_link(start_host, client_at, tmp_path: Path) -> None:
     """20 % of the datagrams dropped each way (seeded): each upload is stored intact or
-    the client reports failure; never a different file. A lost TerminateSession (the
+    the client reports failure, never a different file; a stored one comes back intact
+    through the same link (or the get reports failure). A lost TerminateSession (the
     clients send it once) is covered by the server closing the provably complete upload
-    when its session expires (2 s here)."""
+    when its session expires (2 s here). pymavlink fails a put whose CreateFile is lost
+    (about 1 in 5 here), so only one of the four is required to land."""
     host = start_host(session_timeout_s=2.0)
     text = GOOD + "".join(f"# padding line {i:04d}\n" for i in range(120))
     assert len(text) % 80 != 0  # a short last block: an expired upload is provably whole
     local = tmp_path / "lossy.toml"
     local.write_text(text)
     outcomes = []
-    for seed in (1, 3, 4):  # seeded: a lost TerminateSession, a lost CreateFile, clean
+    # the relay's random drops are seeded, but which packets they hit also depends on
+    # timing: a run may lose a CreateFile (the client fails), a TerminateSession (the
+    # upload is stored when its session expires), or neither
+    for seed in (1, 2, 3, 4):
         relay = LossyRelay(host.port, loss=0.2, seed=seed)
         try:
-            client = client_at(relay.port, idle_s=3.7)  # pymavlink's default
+            client = client_at(relay.port, idle_s=1.2)
             before = host.server.stats
             started = time.monotonic()
             code = client.put(local, f"lossy{seed}.toml", timeout=20.0)
             elapsed = time.monotonic() - started
             stored = host.server.folder / f"lossy{seed}.toml"
             landed = _wait_for(stored.exists, timeout=4.0)
+            got: int | None = None
             if landed:  # accepted: then it is exactly what was sent
                 assert stored.read_bytes() == local.read_bytes()
+                back = tmp_path / f"back{seed}.toml"  # and back through the same link
+                got = client.get(f"/lossy{seed}.toml", back)
+                if got == 0:
+                    assert back.read_bytes() == local.read_bytes()
             else:
                 assert code != 0, "the client reported success but nothing was stored"
             after = host.server.stats
-            outcomes.append((seed, int(code), landed, round(elapsed, 2), relay.dropped,
-                             relay.passed, after["duplicates"] - before["duplicates"],
+            outcomes.append((seed, int(code), landed, round(elapsed, 2),
+                             None if got is None else int(got),
+                             relay.dropped, relay.passed,
+                             after["duplicates"] - before["duplicates"],
                              after["sessions_expired"] - before["sessions_expired"]))
         finally:
             relay.close()
-    print("seed, client code, stored, put s, dropped, passed, duplicates, expired:",
+    print("seed, put code, stored, put s, get code, dropped, passed, duplicates, expired:",
           *outcomes, sep="\n  ")
-    assert sum(landed for _, _, landed, *_ in outcomes) >= 2
-    assert all(row[4] > 0 for row in outcomes)
+    assert any(landed for _, _, landed, *_ in outcomes)
+    assert all(row[5] > 0 for row in outcomes)
     assert not list((host.server.folder / ".incoming").glob("*.part"))
 
 

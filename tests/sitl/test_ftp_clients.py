@@ -6,6 +6,7 @@ FILE_TRANSFER_PROTOCOL messages addressed to it to the server and sends back its
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import logging
 import random
@@ -16,6 +17,7 @@ import subprocess
 import sys
 import threading
 import time
+import zlib
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -137,7 +139,7 @@ class Client:
     """pymavlink's own MAVLink FTP client on a udpout connection to ``port``; keeps
     every STATUSTEXT and every FTP NAK it receives."""
 
-    def __init__(self, port: int, idle_s: float = 1.2) -> None:
+    def __init__(self, port: int, idle_s: float = 0.6) -> None:
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}",
                                                source_system=255, source_component=190)
         self.texts: list[str] = []
@@ -158,7 +160,7 @@ class Client:
             ("debug", int, 0), ("pkt_loss_tx", int, 0), ("pkt_loss_rx", int, 0),
             ("max_backlog", int, 5), ("burst_read_size", int, 80), ("write_size", int, 80),
             ("write_qsize", int, 5), ("idle_detection_time", float, idle_s),
-            ("read_retry_time", float, 1.0), ("retry_time", float, 0.5)])
+            ("read_retry_time", float, min(1.0, idle_s - 0.1)), ("retry_time", float, 0.5)])
         self.ftp = mavftp.MAVFTP(self.conn, SYSID, COMPID, settings=settings)
 
     def _hook(self, _conn: object, msg: object) -> None:
@@ -204,11 +206,23 @@ class Client:
 
 
 @pytest.fixture
-def host(tmp_path: Path) -> Iterator[FtpHost]:
-    server = MissionFtpServer(tmp_path / "missions", mission_validator())
-    running = FtpHost(server)
-    yield running
-    running.close()
+def start_host(tmp_path: Path) -> Iterator[Callable[..., FtpHost]]:
+    """Factory: ``start_host(**server_options)`` serves ``tmp_path/missions``."""
+    hosts: list[FtpHost] = []
+
+    def _start(**options: float) -> FtpHost:
+        server = MissionFtpServer(tmp_path / "missions", mission_validator(), **options)
+        hosts.append(FtpHost(server))
+        return hosts[-1]
+
+    yield _start
+    for running in hosts:
+        running.close()
+
+
+@pytest.fixture
+def host(start_host: Callable[..., FtpHost]) -> FtpHost:
+    return start_host()
 
 
 @pytest.fixture
@@ -354,32 +368,54 @@ def test_pymavlink_put_of_10kb_mission(host: FtpHost, client_at, tmp_path: Path)
 
 
 @pytest.mark.slow
-def test_pymavlink_put_through_a_lossy_link(host: FtpHost, client_at,
-                                            tmp_path: Path) -> None:
+def test_pymavlink_put_through_a_lossy_link(start_host, client_at, tmp_path: Path) -> None:
+    """20 % of the datagrams dropped each way (seeded): each upload is stored intact or
+    the client reports failure, never a different file; a stored one comes back intact
+    through the same link (or the get reports failure). A lost TerminateSession (the
+    clients send it once) is covered by the server closing the provably complete upload
+    when its session expires (2 s here). pymavlink fails a put whose CreateFile is lost
+    (about 1 in 5 here), so only one of the four is required to land."""
+    host = start_host(session_timeout_s=2.0)
     text = GOOD + "".join(f"# padding line {i:04d}\n" for i in range(120))
+    assert len(text) % 80 != 0  # a short last block: an expired upload is provably whole
     local = tmp_path / "lossy.toml"
     local.write_text(text)
     outcomes = []
-    for seed in (1, 2, 3):
+    # the relay's random drops are seeded, but which packets they hit also depends on
+    # timing: a run may lose a CreateFile (the client fails), a TerminateSession (the
+    # upload is stored when its session expires), or neither
+    for seed in (1, 2, 3, 4):
         relay = LossyRelay(host.port, loss=0.2, seed=seed)
         try:
-            client = client_at(relay.port)
+            client = client_at(relay.port, idle_s=1.2)
             before = host.server.stats
+            started = time.monotonic()
             code = client.put(local, f"lossy{seed}.toml", timeout=20.0)
+            elapsed = time.monotonic() - started
             stored = host.server.folder / f"lossy{seed}.toml"
-            landed = _wait_for(stored.exists, timeout=3.0)
+            landed = _wait_for(stored.exists, timeout=4.0)
+            got: int | None = None
             if landed:  # accepted: then it is exactly what was sent
                 assert stored.read_bytes() == local.read_bytes()
+                back = tmp_path / f"back{seed}.toml"  # and back through the same link
+                got = client.get(f"/lossy{seed}.toml", back)
+                if got == 0:
+                    assert back.read_bytes() == local.read_bytes()
             else:
                 assert code != 0, "the client reported success but nothing was stored"
             after = host.server.stats
-            outcomes.append((seed, code, landed, relay.dropped, relay.passed,
-                             after["duplicates"] - before["duplicates"]))
+            outcomes.append((seed, int(code), landed, round(elapsed, 2),
+                             None if got is None else int(got),
+                             relay.dropped, relay.passed,
+                             after["duplicates"] - before["duplicates"],
+                             after["sessions_expired"] - before["sessions_expired"]))
         finally:
             relay.close()
-    print("seed, client code, stored, dropped, passed, duplicate requests:", outcomes)
+    print("seed, put code, stored, put s, get code, dropped, passed, duplicates, expired:",
+          *outcomes, sep="\n  ")
     assert any(landed for _, _, landed, *_ in outcomes)
-    assert all(dropped > 0 for *_, dropped, _, _ in outcomes)
+    assert all(row[5] > 0 for row in outcomes)
+    assert not list((host.server.folder / ".incoming").glob("*.part"))
 
 
 def _mavproxy() -> str | None:
@@ -390,39 +426,109 @@ def _mavproxy() -> str | None:
         if (Path(sys.executable).parent / "mavproxy.py").exists() else None)
 
 
+class MavProxy:
+    """``mavproxy.py`` as a subprocess driven through its stdin; its output is collected
+    by a thread so a test can wait for a line."""
+
+    def __init__(self, exe: str, port: int, workdir: Path) -> None:
+        self.proc = subprocess.Popen(
+            [exe, f"--master=udpout:127.0.0.1:{port}", "--source-system=255",
+             f"--target-system={SYSID}", f"--target-component={COMPID}",
+             "--default-modules=ftp", f"--state-basedir={workdir}",
+             f"--logfile={workdir / 'mav.tlog'}"],
+            cwd=workdir, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True, bufsize=1)
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+
+    def command(self, text: str) -> None:
+        self.lines.append(f"[{time.monotonic():.2f}] > {text}")
+        assert self.proc.stdin is not None and self.proc.poll() is None, self.output()
+        self.proc.stdin.write(text + "\n")
+        self.proc.stdin.flush()
+
+    def expect(self, text: str, timeout: float = 15.0, after: int = 0) -> int:
+        """Wait for an output line (from line ``after`` on) containing ``text``; returns
+        its index."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for i in range(after, len(self.lines)):
+                if text in self.lines[i]:
+                    return i
+            assert self.proc.poll() is None, "MAVProxy exited:\n" + self.output()
+            time.sleep(0.05)
+        raise AssertionError(f"no {text!r} from MAVProxy:\n" + self.output())
+
+    def output(self) -> str:
+        return "\n".join(self.lines)
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            assert self.proc.stdin is not None
+            self.proc.stdin.close()  # end of input: MAVProxy stops
+        try:
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._reader.join(timeout=5)
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(_mavproxy() is None, reason="MAVProxy is not importable or has no "
                                                 "mavproxy.py (pip install '.[gcs]')")
-def test_mavproxy_ftp_put(host: FtpHost, tmp_path: Path) -> None:
-    good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
+def test_mavproxy_ftp_put_list_get_crc_rename_rm(host: FtpHost, tmp_path: Path) -> None:
+    good, bad, back = tmp_path / "good.toml", tmp_path / "bad.toml", tmp_path / "back.toml"
     good.write_text(GOOD)
     bad.write_text(BAD)
     exe = _mavproxy()
     assert exe is not None
-    proc = subprocess.Popen(
-        [exe, f"--master=udpout:127.0.0.1:{host.port}", "--source-system=255",
-         f"--target-system={SYSID}", f"--target-component={COMPID}", "--daemon",
-         "--default-modules=ftp", f"--state-basedir={tmp_path}",
-         f"--logfile={tmp_path / 'mav.tlog'}",
-         f"--cmd=ftp put {good} /missions/mp.toml; ftp put {bad} /mp_bad.toml; ftp list"],
-        cwd=tmp_path, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
-    stored = host.server.folder / "mp.toml"
+    folder = host.server.folder
+    mavproxy = MavProxy(exe, host.port, tmp_path)
     try:
-        landed = _wait_for(lambda: stored.exists() and host.server.stats["files_rejected"]
-                           >= 1, timeout=30.0)
-        time.sleep(1.0)  # the listing
-    finally:
-        proc.terminate()
-        try:
-            out, _ = proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-    assert landed, out
-    assert stored.read_bytes() == good.read_bytes()
-    assert mission_validator()("mp.toml", stored.read_bytes()) is None
-    assert not (host.server.folder / "mp_bad.toml").exists()
-    assert "mp_bad.toml:16: segment[1].duration" in out  # STATUSTEXT shown by MAVProxy
-    assert "mp.toml" in out.split("Listing")[-1]
+        mavproxy.expect(f"Detected vehicle {SYSID}:{COMPID}")
+        mavproxy.lines.append(f"[{time.monotonic():.2f}] vehicle detected")
+        started = time.monotonic()
+        mavproxy.command(f"ftp put {good} /missions/mp.toml")
+        assert _wait_for(lambda: (folder / "mp.toml").exists(), timeout=15.0)
+        put_s = time.monotonic() - started
+        assert (folder / "mp.toml").read_bytes() == good.read_bytes()
+        mavproxy.expect("stored mp.toml")  # our STATUSTEXT, shown as "AP: ..."
 
+        mavproxy.command(f"ftp put {bad} /mp_bad.toml")
+        mavproxy.expect("rejected mp_bad.toml")
+        mavproxy.expect("mp_bad.toml:16: segment[1].duration: -5 s is out o")
+        assert not (folder / "mp_bad.toml").exists()
+
+        mark = len(mavproxy.lines)
+        mavproxy.command("ftp list /missions")
+        total = mavproxy.expect("Total size", after=mark)
+        listed = [line.split() for line in mavproxy.lines[mark:total]]
+        assert [row[:2] for row in listed if row and row[0].endswith(".toml")] == [
+            ["mp.toml", str(len(GOOD))]]
+
+        mavproxy.command("ftp crc /mp.toml")
+        line = mavproxy.lines[mavproxy.expect("crc: /mp.toml")]
+        assert int(line.split()[2], 16) == zlib.crc32(GOOD.encode(), 0xFFFFFFFF) ^ 0xFFFFFFFF
+
+        mavproxy.command(f"ftp get /mp.toml {back}")
+        assert _wait_for(lambda: back.exists() and back.read_bytes() == good.read_bytes())
+
+        mavproxy.command("ftp rename /mp.toml /mp2.toml")
+        assert _wait_for(lambda: (folder / "mp2.toml").exists())
+        mavproxy.command("ftp rm /mp2.toml")
+        assert _wait_for(lambda: not (folder / "mp2.toml").exists())
+        assert [p.name for p in folder.iterdir() if p.is_file()] == []
+        print(f"MAVProxy put {len(GOOD)} bytes in {put_s:.2f} s (command to file on disk)")
+    finally:
+        mavproxy.close()

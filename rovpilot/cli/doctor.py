@@ -9,20 +9,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-#: The mission the checks are set up with: nothing is flown.
-_PROBE = """format = 1
-name = "doctor"
-vehicle = "{vehicle}"
-[tank]
-name = "cabin"
-[start]
-position = [9.0, 11.0, 2.0]
-heading = 0
-[[segment]]
-type = "hold"
-duration = 1
-"""
-
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the ``doctor`` sub-command."""
@@ -51,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     """Run every check; 0 when all pass, 3 when one fails, 2 for bad arguments."""
     import json
 
-    from rovpilot.daemon.doctor import examine
+    from rovpilot.daemon.doctor import PROBE_MISSION, examine
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.runner import Daemon
     from rovpilot.daemon.settings import find_config, load_config
@@ -78,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
               "connect in the configuration)", file=sys.stderr)
         return ExitCode.USAGE
     preset = params.name if params.name in list_presets() else "paper-rov"
-    mission = loads_mission(_PROBE.format(vehicle=preset), "<doctor>")
+    mission = loads_mission(PROBE_MISSION.format(vehicle=preset), "<doctor>")
     try:
         link = VehicleLink(url, time.monotonic, system_id=settings.system_id,
                            component_id=settings.component_id)

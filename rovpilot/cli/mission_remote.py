@@ -55,7 +55,11 @@ def register(sub: Any) -> None:
     add("resume", "resume a paused mission (MAV_CMD_DO_PAUSE_CONTINUE 1)")
     add("abort", "stop the mission: neutral thrusters, back to idle "
                  "(MAV_CMD_DO_FLIGHTTERMINATION)")
-    add("status", "what the daemon is doing (its HEARTBEAT)")
+    status = add("status", "what the daemon is doing (its HEARTBEAT)")
+    status.add_argument("--wait", type=number(float, min_value=1.0, max_value=1e7),
+                        metavar="S", default=None,
+                        help="wait (at most S seconds) until the daemon is idle; exit 1 when "
+                             "its last mission did not complete")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,6 +99,10 @@ def run(args: argparse.Namespace) -> int:
             answer = client.command(remote.MAV_CMD_DO_FLIGHTTERMINATION, 1, what="abort")
         else:
             answer = client.status()
+            if answer.ok and args.wait is not None:
+                followed = client.wait_idle(args.wait, started=False)
+                answer = remote.RemoteAnswer(followed.ok, answer.lines + followed.lines
+                                             + client.status().lines, followed.timed_out)
     for line in answer.lines:
         print(line)
     if answer.ok:

@@ -21,6 +21,20 @@ from rovpilot.daemon.runner import Daemon
 #: Free space (bytes) the log folder should have: about 10 h of a full-rate log.
 MIN_FREE_BYTES = 2 * 1024**3
 
+#: The mission the checks are set up with (nothing is flown); ``{vehicle}``: a preset.
+PROBE_MISSION = """format = 1
+name = "doctor"
+vehicle = "{vehicle}"
+[tank]
+name = "cabin"
+[start]
+position = [9.0, 11.0, 2.0]
+heading = 0
+[[segment]]
+type = "hold"
+duration = 1
+"""
+
 
 @dataclass(frozen=True)
 class CheckResult:

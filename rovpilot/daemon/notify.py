@@ -33,6 +33,9 @@ class Notifier:
         if self.address:
             try:
                 self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+                # never block the loop: a unix datagram send waits while the receiver's
+                # queue is full (10 datagrams by default); a full queue drops and counts
+                self._sock.setblocking(False)
             except OSError:
                 self.failures += 1
 

@@ -256,11 +256,15 @@ class RemoteDaemon:
                                    f"{MODES.get(hb.custom_mode, str(hb.custom_mode))}, "
                                    f"{STATES.get(hb.system_status, str(hb.system_status))}"])
 
-    def wait_idle(self, timeout: float) -> RemoteAnswer:
-        """Follow a started mission until the daemon is idle again (its STATUSTEXTs)."""
+    def wait_idle(self, timeout: float, started: bool = True) -> RemoteAnswer:
+        """Follow the mission until the daemon is idle (its STATUSTEXTs meanwhile); ok when
+        it ends in STANDBY (completed). ``started``: a start was just accepted, so wait for
+        it to leave idle first."""
+        if not self.find():
+            return self._absent()
         start = len(self.texts)
         end = time.monotonic() + timeout
-        seen_busy = False
+        seen_busy = not started
         while time.monotonic() < end:
             self._pump(0.5)
             mode = None if self.heartbeat is None else self.heartbeat.custom_mode

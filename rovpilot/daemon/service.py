@@ -52,6 +52,9 @@ MAV_RESULT_UNSUPPORTED = 3
 MAV_TYPE_GCS = 6
 SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6
 _STATUS_EVERY_S = 5.0  # s between systemd STATUS updates while flying
+#: FTP opcodes that change the library or finish an upload (validation): refused in flight
+_CHANGING_OPS = frozenset({1, 6, 7, 8, 11, 13})  # Terminate, Create, Write, Remove, OpenWO,
+#                                                  Rename (rovpilot.ftp.protocol.Op)
 
 
 @dataclass
@@ -124,7 +127,12 @@ class Service:
         if (m.target_system, m.target_component) != (link.system_id, link.component_id):
             return False
         sender = (m.get_srcSystem(), m.get_srcComponent())
-        reply = self.ftp.handle(bytes(m.payload), sender, now)
+        payload = bytes(m.payload)
+        flying = self.daemon is not None or self.start_request is not None
+        if flying and len(payload) > 3 and payload[3] in _CHANGING_OPS:
+            self._refuse_while_flying(payload, sender)
+            return True
+        reply = self.ftp.handle(payload, sender, now)
         for payload in reply.payloads:
             link.send(mavlink.MAVLink_file_transfer_protocol_message(
                 0, sender[0], sender[1], list(payload)))
@@ -135,6 +143,16 @@ class Service:
             if self.daemon is not None:
                 self.daemon.event(self.daemon.driver.now(), "ftp", text)
         return True
+
+    def _refuse_while_flying(self, payload: bytes, sender: tuple[int, int]) -> None:
+        """While a mission flies the library is read-only: validating an upload takes up
+        to a second of CPU, which the control loop must not lose. NAK Fail and say why."""
+        from rovpilot.ftp.protocol import Err, FtpPacket, nak_to
+
+        nak = nak_to(FtpPacket.decode(payload), Err.FAIL)
+        self.link.send(mavlink.MAVLink_file_transfer_protocol_message(
+            0, sender[0], sender[1], list(nak.encode())))
+        self.link.statustext("rovpilot: library read-only while a mission flies", 4)
 
     def _command(self, m: Any) -> None:
         link = self.link
@@ -198,6 +216,12 @@ class Service:
         stopped by a signal; LINK_LOST when the connection closed)."""
         link = self.link
         link.state, link.mode = MAV_STATE_STANDBY, MODE_IDLE
+        from rovpilot.daemon.doctor import PROBE_MISSION
+
+        t0 = time.perf_counter()  # the validator's first call loads the mission machinery
+        self.library.validate("warm-up.toml", PROBE_MISSION.format(
+            vehicle="paper-rov").encode())
+        self.say(f"mission validator ready in {time.perf_counter() - t0:.2f} s")
         self.notifier.notify(READY=1, STATUS=f"idle on {link.url}: waiting for the autopilot")
         self.say(f"idle on {link.url} as {link.system_id}/{link.component_id}: missions in "
                  f"{self.library.folder} ({len(self.library.names())}), logs in "

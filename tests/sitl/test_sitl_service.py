@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import queue
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -49,10 +50,14 @@ class _Lines:
 
 
 @contextlib.contextmanager
-def _service(*args: str) -> Iterator[tuple[subprocess.Popen[str], _Lines]]:
+def _service(*args: str, env: dict[str, str] | None = None
+             ) -> Iterator[tuple[subprocess.Popen[str], _Lines]]:
+    import os
+
     proc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", "--idle",
                              "--no-progress", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            env=None if env is None else {**os.environ, **env})
     try:
         yield proc, _Lines(proc.stderr)
     finally:
@@ -83,8 +88,25 @@ def test_upload_start_follow_and_find_the_log(start_sim, tmp_path: Path, line_mi
     bad = tmp_path / "bad.toml"
     bad.write_text(line_mission(speed=-0.5))
     missions, logs = tmp_path / "missions", tmp_path / "logs"
-    with _service("--connect", url, "--configure", "--anchor", "config", "--mission-dir",
-                  str(missions), "--log-dir", str(logs)) as (proc, err):
+    notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)  # systemd's end of sd_notify
+    notify.bind(str(tmp_path / "notify"))
+    notify.settimeout(0.2)
+    told: list[str] = []
+    listening = threading.Event()
+    listening.set()
+
+    def listen() -> None:
+        while listening.is_set():
+            with contextlib.suppress(TimeoutError, OSError):
+                told.append(notify.recv(4096).decode())
+
+    listener = threading.Thread(target=listen, daemon=True)
+    listener.start()
+    with contextlib.closing(notify), _service(
+            "--connect", url, "--configure", "--anchor", "config", "--mission-dir",
+            str(missions), "--log-dir", str(logs),
+            env={"NOTIFY_SOCKET": str(tmp_path / "notify"), "WATCHDOG_USEC": "2000000"}
+    ) as (proc, err):
         err.wait_for("found; idle", 20)
         up = _mission_cli("upload", str(good), "--connect", url)
         assert up.returncode == 0, up.stdout + up.stderr
@@ -106,11 +128,16 @@ def test_upload_start_follow_and_find_the_log(start_sim, tmp_path: Path, line_mi
         idle_pause = _mission_cli("pause", "--connect", url)
         assert idle_pause.returncode == 1 and "denied" in idle_pause.stdout
 
-        run = _mission_cli("start", "line.toml", "--connect", url, "--wait", "120",
-                           timeout=150)
+        run = _mission_cli("start", "line.toml", "--connect", url)
         assert run.returncode == 0, run.stdout + run.stderr
         assert "start line.toml: accepted" in run.stdout
-        assert "idle after line.toml: completed" in run.stdout, run.stdout
+        busy = _mission_cli("upload", str(good), "--as", "other.toml", "--connect", url)
+        assert busy.returncode == 1 and "read-only while a mission flies" in busy.stdout, \
+            busy.stdout
+        followed = _mission_cli("status", "--connect", url, "--wait", "120", timeout=150)
+        assert followed.returncode == 0, followed.stdout + followed.stderr
+        assert "idle after line.toml: completed" in followed.stdout, followed.stdout
+        assert not (missions / "other.toml").exists()
 
         status = _mission_cli("status", "--connect", url)
         assert status.returncode == 0 and ": idle, standby" in status.stdout, status.stdout
@@ -123,6 +150,12 @@ def test_upload_start_follow_and_find_the_log(start_sim, tmp_path: Path, line_mi
         assert sorted(folder.glob("run_*.mcap")), "no log"
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(20) == 0
+        time.sleep(0.3)
+        listening.clear()
+        listener.join(2)
+    assert told[0].startswith("READY=1\nSTATUS=idle"), told
+    assert "STATUS=flying line.toml" in told and told.count("WATCHDOG=1") >= 10, told
+    assert told[-1].startswith("STOPPING=1"), told
     import json
 
     report = json.loads((folder / "result.json").read_text())

@@ -123,6 +123,23 @@ def test_notifier_speaks_the_systemd_protocol(tmp_path: Path) -> None:
         server.close()
 
 
+def test_notifier_never_blocks_on_a_full_queue(tmp_path: Path) -> None:
+    """A receiver that does not read (its queue full) costs dropped, counted pings, not a
+    blocked control loop."""
+    path = tmp_path / "slow.sock"
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    server.bind(str(path))
+    try:
+        n = Notifier({"NOTIFY_SOCKET": str(path)})
+        t0 = time.monotonic()
+        sent = [n.notify(STATUS=f"x{i}") for i in range(500)]
+        assert time.monotonic() - t0 < 1.0
+        assert not all(sent) and n.failures == sent.count(False) > 0
+        n.close()
+    finally:
+        server.close()
+
+
 def test_notifier_outside_systemd_and_with_a_dead_socket(tmp_path: Path) -> None:
     quiet = Notifier({})
     assert not quiet.enabled and not quiet.notify(READY=1) and quiet.watchdog_s is None

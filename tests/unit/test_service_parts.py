@@ -210,3 +210,31 @@ def test_any_service_value_gives_a_clean_error_or_settings(key: str, value: obje
             assert str(path) in str(exc) and f"service.{key}" in str(exc)
         else:
             assert isinstance(cfg.service, ServiceSettings)
+
+
+# --- the systemd unit ------------------------------------------------------------------------
+
+def test_systemd_unit(tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+
+    from rovpilot.daemon.systemd import unit_text
+
+    unit = unit_text("/opt/rovpilot/bin/rovpilot")
+    assert "ExecStart=/opt/rovpilot/bin/rovpilot run --idle --no-progress --config " \
+           "/etc/rovpilot/rovpilot.toml" in unit
+    for line in ("Type=notify", "WatchdogSec=10", "Restart=always", "StandardOutput=journal",
+                 "Environment=NUMBA_CACHE_DIR=/var/lib/rovpilot/numba"):
+        assert line in unit.splitlines()
+    for bad in ({"exec_start": "/x\nExecStartPre=/bin/rm"}, {"user": "a b"},
+                {"config": "x'y"}):
+        with pytest.raises(ValueError):
+            unit_text(**{"exec_start": "/x", **bad})
+    analyze = shutil.which("systemd-analyze")
+    if analyze is None:
+        pytest.skip("systemd-analyze not installed: the unit's syntax is not verified")
+    path = tmp_path / "rovpilot.service"
+    path.write_text(unit_text(shutil.which("true") or "/bin/true"))
+    proc = subprocess.run([analyze, "verify", str(path)], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr

@@ -237,6 +237,9 @@ class Service:
                 if request is not None and self.stop_reason is None:
                     self.fly(request)
         except LinkLostError as exc:
+            if self.stop_reason is not None:  # Ctrl-C reached the built-in firmware_sim too
+                self.notifier.notify(STOPPING=1, STATUS=f"stopped: {self.stop_reason}")
+                return ExitCode.COMPLETED
             self.say(f"link lost: {exc}")
             self.notifier.notify(STOPPING=1, STATUS=f"link lost: {exc}")
             return ExitCode.LINK_LOST

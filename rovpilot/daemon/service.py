@@ -304,10 +304,10 @@ class Service:
         record = FlightRecord(request.name, int(result.code), result.kind, result.detail,
                               None if folder is None else str(folder), result.flown)
         self.flights.append(record)
-        link.state = MAV_STATE_STANDBY if result.code == ExitCode.COMPLETED \
-            else MAV_STATE_CRITICAL
+        ended_well = result.code in (ExitCode.COMPLETED, ExitCode.STOPPED)  # flown or aborted
+        link.state = MAV_STATE_STANDBY if ended_well else MAV_STATE_CRITICAL
         self.status(f"idle after {request.name}: {result.kind}",
-                    SEVERITY_INFO if result.code == ExitCode.COMPLETED else SEVERITY_CRITICAL)
+                    SEVERITY_INFO if ended_well else SEVERITY_CRITICAL)
         self.notifier.status(f"idle; last: {request.name} {result.kind}")
         if folder is not None:  # the analysis of a long log takes a while: idle goes on
             paths = list(recorder.paths) if recorder is not None and result.flown > 0 else []

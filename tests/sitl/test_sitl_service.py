@@ -181,8 +181,9 @@ def test_mavproxy_uploads_and_starts_a_mission(start_sim, tmp_path: Path,
                                                line_mission) -> None:
     """A ground station no one here wrote: MAVProxy on its own link to the autopilot,
     ``ftp put`` to the daemon's component (a good file lands, a bad one is refused and
-    MAVProxy prints the daemon's reason), ``long MISSION_START`` starts it, MAVProxy shows
-    the daemon's status texts."""
+    MAVProxy prints the daemon's reason), ``long MISSION_START`` starts it, pause, resume
+    and abort (FLIGHTTERMINATION) it; MAVProxy shows the daemon's status texts and the
+    service is idle again afterwards."""
     from rovpilot.cli.run import world_for
     from rovpilot.daemon.library import name_code
     from rovpilot.mission import loads_mission
@@ -219,10 +220,21 @@ def test_mavproxy_uploads_and_starts_a_mission(start_sim, tmp_path: Path,
             gcs.stdin.flush()
             out.wait_for("mp_bad.toml:", 30)  # the daemon's reason, shown by MAVProxy
             assert not (missions / "mp_bad.toml").exists()
-            gcs.stdin.write(f"long MISSION_START 0 {name_code('mp.toml')}\n")
-            gcs.stdin.flush()
-            err.wait_for("idle after mp.toml: completed", 120)
-            out.wait_for("idle after mp.toml", 10)  # MAVProxy showed it too
+            def send(command: str) -> None:
+                assert gcs.stdin is not None
+                gcs.stdin.write(command + "\n")
+                gcs.stdin.flush()
+
+            send(f"long MISSION_START 0 {name_code('mp.toml')}")
+            err.wait_for("flying short-line", 60)
+            send("long DO_PAUSE_CONTINUE 0")
+            out.wait_for("rovpilot: paused", 10)
+            send("long DO_PAUSE_CONTINUE 1")
+            out.wait_for("rovpilot: resumed", 10)
+            send("long DO_FLIGHTTERMINATION 1")
+            err.wait_for("idle after mp.toml: abort", 30)  # neutral, back to idle
+            out.wait_for("idle after mp.toml: abort", 10)  # MAVProxy showed it too
+            assert proc.poll() is None  # the service stays up
         finally:
             gcs.terminate()
             try:

@@ -30,6 +30,7 @@ MAV_CMD_DO_PAUSE_CONTINUE = 193
 MAV_CMD_DO_FLIGHTTERMINATION = 185
 RESULT_NAMES = {0: "accepted", 1: "temporarily rejected", 2: "denied", 3: "unsupported",
                 4: "failed", 5: "in progress", 6: "cancelled"}
+IDLE_DETECTION_S = 1.2  # s of FTP silence that ends an operation without a completion
 _FTP_ACK, _FTP_CRC = 128, 14  # FTP opcode Ack; request opcode CalcFileCRC32
 #: The daemon's HEARTBEAT custom_mode values (``vehicle_link.MODE_*``).
 MODES = {0: "idle", 1: "starting", 2: "flying", 3: "paused", 4: "stopping"}
@@ -138,10 +139,19 @@ class RemoteDaemon:
         return RemoteAnswer(ok, [*self._new_texts(start), line], timed_out=timed_out)
 
     def _ftp(self) -> Any:
+        """pymavlink's client, its defaults but for the idle detection: with no positive
+        completion for put, rm and crc it waits that long of silence (3.7 s by default);
+        1.2 s is still several round trips of a tether and retry periods (0.5 s)."""
         from pymavlink import mavftp
 
         assert self.target_system is not None
-        return mavftp.MAVFTP(self.master, self.target_system, self.target_component)
+        settings = mavftp.MAVFTPSettings([
+            ("debug", int, 0), ("pkt_loss_tx", int, 0), ("pkt_loss_rx", int, 0),
+            ("max_backlog", int, 5), ("burst_read_size", int, 80), ("write_size", int, 80),
+            ("write_qsize", int, 5), ("idle_detection_time", float, IDLE_DETECTION_S),
+            ("read_retry_time", float, 1.0), ("retry_time", float, 0.5)])
+        return mavftp.MAVFTP(self.master, self.target_system, self.target_component,
+                             settings=settings)
 
     def _absent(self) -> RemoteAnswer:
         return RemoteAnswer(False, [f"no HEARTBEAT from component {self.target_component} "

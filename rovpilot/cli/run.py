@@ -194,13 +194,24 @@ def _idle(args: argparse.Namespace, config: Any, stack: contextlib.ExitStack) ->
     """The service: idle, serve the library, fly what is started, until SIGTERM."""
     import json
 
+    from rovpilot.control.gains import load_preset_tables
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.notify import Notifier
     from rovpilot.daemon.service import Service
     from rovpilot.daemon.vehicle_link import VehicleLink
+    from rovpilot.exceptions import RovpilotError
+    from rovpilot.vehicle import load_vehicle
     from rovpilot.world import cabin
 
     say = _printer(args.json)
+    try:  # a vehicle or gain file that does not load is refused now, not at the first start
+        if config.service.vehicle:
+            load_vehicle(config.service.vehicle)
+        if config.service.gains:
+            load_preset_tables(config.service.gains)
+    except (RovpilotError, ValueError, OSError) as exc:
+        print(f"rovpilot run: {exc}", file=sys.stderr)
+        return ExitCode.USAGE
     url = config.service.connect
     if not url:
         tank = cabin()

@@ -40,6 +40,7 @@ from rovpilot.daemon.vehicle_link import (
     MODE_IDLE,
     VehicleLink,
 )
+from rovpilot.exceptions import RovpilotError
 from rovpilot.mission import MissionError
 
 MAV_CMD_MISSION_START = 300
@@ -133,9 +134,9 @@ class Service:
             self._refuse_while_flying(payload, sender)
             return True
         reply = self.ftp.handle(payload, sender, now)
-        for payload in reply.payloads:
+        for answer in reply.payloads:
             link.send(mavlink.MAVLink_file_transfer_protocol_message(
-                0, sender[0], sender[1], list(payload)))
+                0, sender[0], sender[1], list(answer)))
         for severity, text in reply.notices:  # for the sender's ground station
             link.statustext(f"rovpilot: {text}", severity)
         for text in reply.events:  # for the journal and the flight's log
@@ -231,7 +232,8 @@ class Service:
                 now = self.clock()
                 link.heartbeat(now)
                 link.poll(0.05)
-                self.ftp.expire(now)
+                for line in self.ftp.expire(now):
+                    self.say(line)
                 self._watch_autopilot(now)
                 request, self.start_request = self.start_request, None
                 if request is not None and self.stop_reason is None:
@@ -268,11 +270,18 @@ class Service:
         from rovpilot.vehicle import load_vehicle
 
         mission, link, cfg = request.mission, self.link, self.cfg
-        params = load_vehicle(cfg.vehicle or mission.vehicle)
-        pruned = self.logs.prune()
-        if pruned.removed:
-            self.say(f"logs: retention removed {len(pruned.removed)} run folders "
-                     f"({pruned.freed / 1e6:.0f} MB)")
+        try:
+            params = load_vehicle(cfg.vehicle or mission.vehicle)
+        except (RovpilotError, ValueError, OSError) as exc:
+            return self._refused(request, f"vehicle: {exc}")
+        try:
+            pruned = self.logs.prune()
+        except OSError as exc:
+            self.say(f"logs: retention failed: {exc}")
+        else:
+            if pruned.removed:
+                self.say(f"logs: retention removed {len(pruned.removed)} run folders "
+                         f"({pruned.freed / 1e6:.0f} MB)")
         recorder = loop_rec = None
         folder: Path | None = None
         if self.logs.can_record():
@@ -281,17 +290,23 @@ class Service:
                 recorder, loop_rec = open_log(folder, mission=mission.name,
                                               controller=cfg.controller, vehicle=params.name,
                                               seed="vehicle", lockstep=False)
-            except OSError as exc:
+            except (RovpilotError, OSError) as exc:
                 self.status(f"not recording: {exc}", SEVERITY_WARNING)
                 folder = None
         else:
             self.status(f"not recording: {self.logs.free_bytes() / 1e6:.0f} MB free, below "
                         f"{cfg.min_free_mb:g} MB", SEVERITY_WARNING)
+        try:
+            daemon = Daemon(mission, self.s, link, params=params, controller=cfg.controller,
+                            gains=cfg.gains or gains_for_vehicle(params.name),
+                            lockstep=False, recorder=loop_rec, say=self.say,
+                            progress=self._progress, handler=self.serve_ftp)
+        except (RovpilotError, ValueError, OSError) as exc:  # gains that do not load
+            if recorder is not None:
+                close_log(recorder, self.say)
+            link.sink = self._on_message
+            return self._refused(request, str(exc))
         self.notifier.status(f"flying {request.name}")
-        daemon = Daemon(mission, self.s, link, params=params, controller=cfg.controller,
-                        gains=cfg.gains or gains_for_vehicle(params.name), lockstep=False,
-                        recorder=loop_rec, say=self.say, progress=self._progress,
-                        handler=self.serve_ftp)
         self.daemon = daemon
         try:
             result = daemon.run()
@@ -343,6 +358,13 @@ class Service:
     def busy_reporting(self) -> bool:
         """Whether the last flight's analysis is still running."""
         return self.reporting is not None and self.reporting.is_alive()
+
+    def _refused(self, request: StartRequest, why: str) -> FlightRecord:
+        """A started mission that cannot fly with this configuration: said, idle again."""
+        self.status(f"cannot fly {request.name}: {why}", SEVERITY_CRITICAL)
+        record = FlightRecord(request.name, int(ExitCode.USAGE), "refused", why, None, 0.0)
+        self.flights.append(record)
+        return record
 
     def _progress(self, elapsed: float, total: float) -> None:
         now = self.clock()

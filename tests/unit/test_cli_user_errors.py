@@ -211,3 +211,25 @@ def test_bench_help_reads_as_sentences() -> None:
     assert "Recorder benchmark" in proc.stdout
     assert_user_error(rovpilot("bench", "plant", "--steps", "0"), 2, "--steps",
                       "must be >= 1")
+
+
+@pytest.mark.parametrize(("args", "code", "words"), [
+    (["run", "--idle", MISSION], 2, ("--idle takes no mission file",)),
+    (["run"], 2, ("a mission file is needed",)),
+    (["run", "--idle", "--vehicle", "nope"], 2, ("unknown vehicle preset",)),
+    (["run", "--idle", "--gains", "/nonexistent_gains.toml"], 2, ("cannot read",)),
+    (["run", "--idle", "--controller", "lqr"], 2, ("service.controller",)),
+    (["run", MISSION, "--config", "/nonexistent_config.toml"], 2, ("cannot read",)),
+    (["mission", "upload", "/nonexistent.toml", "--connect", "udpout:127.0.0.1:9"], 2,
+     ("no such file",)),
+    (["mission", "list", "--connect", "http://x"], 2, ("http://x",)),
+    (["mission", "start", "a.toml", "--connect", "udpout:127.0.0.1:9", "--timeout", "0.5"], 3,
+     ()),
+])
+def test_service_and_shore_command_errors(args: list[str], code: int,
+                                          words: tuple[str, ...]) -> None:
+    proc = rovpilot(*args)
+    if code == 3:  # nobody there: the answer that never came is said on stdout
+        assert proc.returncode == 3 and "no HEARTBEAT from component 191" in proc.stdout
+        return
+    assert_user_error(proc, code, *words)

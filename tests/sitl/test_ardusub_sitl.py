@@ -112,3 +112,64 @@ def test_daemon_starts_up_and_flies_on_ardusub_sitl(ardusub: int, tmp_path: Path
     assert a["actual_topic"] == "/estimate/state"
     assert max(a["max_deviation"][:3]) < 0.25, a["max_deviation"]
     assert a["max_angle_error_deg"] < 30.0
+
+
+def test_service_on_ardusub_sitl_through_its_routing(ardusub: int, tmp_path: Path,
+                                                     line_mission) -> None:
+    """The service on one of ArduSub's links and the shore client on another: ArduSub
+    routes FTP and commands between them as it does on a vehicle. Upload (a bad file
+    refused with its reason), list, start; abort once flying; idle again."""
+    import signal
+
+    text = line_mission(start=(9.0, 11.0, 2.0), to=(12.0, 11.0), speed=0.2).replace(
+        'vehicle = "paper-rov"', 'vehicle = "bluerov2-heavy"')
+    good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
+    good.write_text(text)
+    bad.write_text(text.replace("speed = 0.2", "speed = 9.0"))
+    shore = f"tcp:127.0.0.1:{ardusub + 2}"
+
+    def mission(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "rovpilot", "mission", *args,
+                               "--connect", shore, "--timeout", "20"], capture_output=True,
+                              text=True, timeout=timeout)
+
+    svc = subprocess.Popen([sys.executable, "-m", "rovpilot", "run", "--idle", "--connect",
+                            f"tcp:127.0.0.1:{ardusub}", "--configure", "--mission-dir",
+                            str(tmp_path / "missions"), "--log-dir", str(tmp_path / "logs"),
+                            "--no-progress"], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True)
+    lines: list[str] = []
+    try:
+        assert svc.stderr is not None
+        for line in svc.stderr:
+            lines.append(line)
+            if "found; idle" in line:
+                break
+        up = mission("upload", str(good), "--as", "dive.toml")
+        assert up.returncode == 0, up.stdout + up.stderr
+        refused = mission("upload", str(bad))
+        assert refused.returncode == 1 and "bad.toml:" in refused.stdout, refused.stdout
+        listed = mission("list")
+        assert "dive.toml" in listed.stdout and "bad.toml" not in listed.stdout
+        assert mission("start", "dive.toml").returncode == 0
+        for line in svc.stderr:
+            lines.append(line)
+            if "flying short-line" in line:
+                break
+        aborted = mission("abort")
+        assert aborted.returncode == 0 and "abort: accepted" in aborted.stdout
+        for line in svc.stderr:
+            lines.append(line)
+            if "idle after dive.toml" in line:
+                break
+        assert "idle after dive.toml: abort" in lines[-1], "".join(lines[-20:])
+        status = mission("status")
+        assert ": idle, standby" in status.stdout, status.stdout
+        svc.send_signal(signal.SIGTERM)
+        assert svc.wait(20) == 0
+    finally:
+        if svc.poll() is None:
+            svc.kill()
+            svc.wait(5)
+        if svc.stderr:
+            svc.stderr.close()

@@ -294,34 +294,10 @@ def _build(cls: Any, table: object, name: str, source: str, overrides: dict[str,
         where = f"{name}.{key}"
         if key not in fields:
             raise ConfigError(source, where, "unknown key")
-        default = getattr(defaults, key)
-        number = isinstance(value, int | float) and not isinstance(value, bool)
-        if isinstance(default, bool) and not isinstance(value, bool):
-            raise ConfigError(source, where, "must be true or false")
-        if isinstance(default, int) and not isinstance(default, bool) and not (
-                isinstance(value, int) and not isinstance(value, bool)):
-            raise ConfigError(source, where, f"must be an integer, got {value!r}")
-        if isinstance(default, float) and not number:
-            raise ConfigError(source, where, f"must be a number, got {value!r}")
-        if default is None and not number:  # optional numbers: max_depth, ground_pressure
-            raise ConfigError(source, where, f"must be a number, got {value!r}")
-        if isinstance(default, str) and not isinstance(value, str):
-            raise ConfigError(source, where, "must be a string")
-        if isinstance(default, tuple):
-            if not (isinstance(value, list) and len(value) == len(default)
-                    and all(isinstance(v, int | float) and not isinstance(v, bool)
-                            for v in value)):
-                raise ConfigError(source, where, f"must be {len(default)} numbers")
-            value = tuple(float(v) for v in value)
-        if isinstance(default, dict):
-            if not isinstance(value, dict) or not all(
-                    isinstance(v, int | float) and not isinstance(v, bool) and v > 0
-                    for v in value.values()):
-                raise ConfigError(source, where, "must be a table of message = Hz (> 0)")
-            value = {str(k): float(v) for k, v in value.items()}
-        if isinstance(default, float) and number:
-            value = float(value)
-        values[key] = value
+        try:
+            values[key] = _value(getattr(defaults, key), value, source, where)
+        except OverflowError:  # an integer too large for a float
+            raise ConfigError(source, where, "a number out of range") from None
     values.update({k: v for k, v in overrides.items() if v is not None})
     try:
         return cls(**values)
@@ -329,6 +305,37 @@ def _build(cls: Any, table: object, name: str, source: str, overrides: dict[str,
         key, sep, reason = str(exc).partition(": ")
         where = f"{name}.{key}" if sep and key in fields else name
         raise ConfigError(source, where, reason if sep else str(exc)) from exc
+
+
+def _value(default: Any, value: Any, source: str, where: str) -> Any:
+    """``value`` checked against the type of its field's ``default`` and converted."""
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if isinstance(default, bool) and not isinstance(value, bool):
+        raise ConfigError(source, where, "must be true or false")
+    if isinstance(default, int) and not isinstance(default, bool) and not (
+            isinstance(value, int) and not isinstance(value, bool)):
+        raise ConfigError(source, where, f"must be an integer, got {value!r}")
+    if isinstance(default, float) and not number:
+        raise ConfigError(source, where, f"must be a number, got {value!r}")
+    if default is None and not number:  # optional numbers: max_depth, ground_pressure
+        raise ConfigError(source, where, f"must be a number, got {value!r}")
+    if isinstance(default, str) and not isinstance(value, str):
+        raise ConfigError(source, where, "must be a string")
+    if isinstance(default, tuple):
+        if not (isinstance(value, list) and len(value) == len(default)
+                and all(isinstance(v, int | float) and not isinstance(v, bool)
+                        for v in value)):
+            raise ConfigError(source, where, f"must be {len(default)} numbers")
+        return tuple(float(v) for v in value)
+    if isinstance(default, dict):
+        if not isinstance(value, dict) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+                for v in value.values()):
+            raise ConfigError(source, where, "must be a table of message = Hz (> 0)")
+        return {str(k): float(v) for k, v in value.items()}
+    if (isinstance(default, float) or default is None) and number:
+        return float(value)
+    return value
 
 
 #: A commented configuration file with every key at its default (``rovpilot config example``).

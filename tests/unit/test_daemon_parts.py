@@ -407,7 +407,7 @@ def test_config_and_doctor_bad_inputs_are_one_line(tmp_path, capsys) -> None:
     broken.write_text("[daemon\n")
     assert main(["config", "check", str(broken)]) == 2
     assert "broken.toml:1: -: not valid TOML" in capsys.readouterr().err
-    assert main(["doctor", "--connect", "http://x"]) == 3
+    assert main(["doctor", "--connect", "http://x"]) == 2  # a bad argument
     assert "expected tcp:HOST:PORT" in capsys.readouterr().err
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -123,7 +123,9 @@ def run(args: argparse.Namespace) -> int:
               f"{scenario.plant_dt:g} s, control period {scenario.control_period:g} s, "
               f"actuation {scenario.actuation}, seeds {' '.join(map(str, seeds))}, gains "
               + ", ".join(f"{c}={g}" for c, g in gains_used.items()))
-        print(report.markdown_table(results) if args.markdown else report.text_table(results))
+        paper_rows = scenario.mission is None  # the paper's rows beside its own helix only
+        print(report.markdown_table(results, paper_rows) if args.markdown
+              else report.text_table(results, paper_rows))
         if scenario.monitor_every:
             for c in sorted(cases, key=lambda c: c["seed"]):
                 print(f"{c['controller']} seed {c['seed']}: adaptive-state extremes")

@@ -8,6 +8,12 @@ controller and integer PWM, which the plant turns back into thrust through the E
 (``rovpilot.vehicle.esc``); without one, tau drives an ideal-actuation plant. Metrics
 accumulate; the optional ``callback`` sees the step (the recorder hook of ``rovpilot
 sim``); the plant advances one control period holding the command. No I/O, no clocks.
+
+Besides tracking, every run measures what it asked of the actuators
+(``rovpilot.sim.effort``: chattering, energy, saturation and supply-limited time) and
+fails as diverged when a position error exceeds ``DIVERGENCE_LIMIT_M``, the state stops
+being finite, or the vehicle capsizes (true |roll| or |pitch| beyond
+``effort.CAPSIZE_LIMIT_DEG``, or the estimate past the controller's pitch limit).
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rovpilot.control.base import Controller, EstimatePitchError
 from rovpilot.pilot.step import ControlStep, StepOutput, Trajectory
+from rovpilot.sim.effort import EffortMeter, capsized
 from rovpilot.sim.metrics import TrackingMetrics, accumulate, new_accumulator
 from rovpilot.typedefs import Reference, StateEstimate
 from rovpilot.vehicle import esc
@@ -31,6 +38,13 @@ from rovpilot.vehicle.params import FloatArray
 DIVERGENCE_LIMIT_M = 1000.0
 
 
+class RunAborted(RuntimeError):  # noqa: N818 - an event, not a programming error
+    """Raised by a step callback to end the run as failed (e.g. a wall collision). The
+    loop attaches the run so far as ``result`` (diverged at that step) and re-raises."""
+
+    result: RunResult | None = None
+
+
 class PlantLike(Protocol):
     """The parts of ``rovpilot.vehicle.plant.Plant`` the loop uses."""
 
@@ -38,6 +52,9 @@ class PlantLike(Protocol):
     dt: float
     ideal: bool
     voltage: float
+    n_thrusters: int
+    current: float  # total thruster current after the last step (A)
+    supply_scale: float  # supply-limit factor of the last step (1 = not limiting)
 
     @property
     def eta(self) -> FloatArray: ...
@@ -81,11 +98,15 @@ class RunResult:
     diverged_at: float | None
     final_state: dict[str, float | list[float]]
     state_extremes: dict[str, tuple[list[float], list[float]]] = field(default_factory=dict)
+    effort: dict[str, Any] = field(default_factory=dict)
+    capsized: bool = False
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
+        """JSON-ready dictionary: tracking (``metrics``), effort (``rovpilot.sim.effort``:
+        ``saturation_time`` is the fraction of control periods, ``saturation_s`` the
+        seconds), divergence and capsize."""
         m = self.metrics
-        return {
+        out = {
             "mse": [float(v) for v in m.mse[:3]],
             "mae": [float(v) for v in m.mae[:3]],
             "max_abs_error": [float(v) for v in m.max_abs],
@@ -93,13 +114,16 @@ class RunResult:
             "rms_tau": [float(v) for v in m.rms_tau],
             "rms_force": m.rms_force,
             "rms_moment": m.rms_moment,
-            "saturation_time": m.saturation_time,
+            "saturation_s": m.saturation_time,
             "duration": self.duration,
             "diverged": self.diverged,
             "diverged_at": self.diverged_at,
+            "capsized": self.capsized,
             "state_extremes": {k: {"min": lo, "max": hi}
                                for k, (lo, hi) in self.state_extremes.items()},
         }
+        out.update(self.effort)
+        return out
 
 
 class ClosedLoop:
@@ -149,7 +173,10 @@ class ClosedLoop:
         truth = StateEstimate(t=0.0, eta=plant.eta, nu=plant.nu)  # live views of the state
         extremes: dict[str, tuple[list[float], list[float]]] = {}
         diverged_at: float | None = None
+        tipped = False
+        aborted: RunAborted | None = None
         substeps, period = self.substeps, self.control_period
+        effort = EffortMeter(6 if plant.ideal else plant.n_thrusters, period, plant.ideal)
         for k in range(steps):
             t = k * period
             if self.estimator is None:
@@ -162,6 +189,7 @@ class ClosedLoop:
                 out = self.step(t, est)
             except EstimatePitchError:
                 diverged_at = t  # tipped over (or the state blew up): a failed run
+                tipped = True
                 break
             ref, tau = out.reference, out.tau
             flags = out.flags
@@ -173,27 +201,53 @@ class ClosedLoop:
                 thrust = command = tau
             worst = accumulate(acc, plant.eta, ref.eta, tau, saturated)
             if self.callback is not None:
-                self.callback(StepRecord(t, est, ref, tau, thrust, saturated, flags, out),
-                              plant, ctrl)
+                try:
+                    self.callback(StepRecord(t, est, ref, tau, thrust, saturated, flags, out),
+                                  plant, ctrl)
+                except RunAborted as exc:
+                    aborted = exc
+                    diverged_at = t
+                    break
             if self.monitor_every and k % self.monitor_every == 0:
                 _update_extremes(extremes, ctrl.internal_state())
             if not worst <= DIVERGENCE_LIMIT_M or not math.isfinite(float(tau.sum())):
                 diverged_at = t
                 break
+            if plant.ideal:
+                power = float(tau @ plant.nu)  # mechanical, at the start of the period
             if substeps == 1:
                 plant.step(command)
             else:
                 plant.advance(command, period)
+            supply_limited = out.supply_scale < 1.0 or (
+                not plant.ideal and plant.supply_scale < 1.0 - 1e-9)
+            if not plant.ideal:
+                current = float(plant.current)
+                power = current * plant.voltage
+            else:
+                current = 0.0
+            effort.add(command, power_w=power, current_a=current,
+                       saturated=saturated or supply_limited, supply_limited=supply_limited)
+            if capsized(plant.eta):
+                diverged_at = t + period
+                tipped = True
+                break
         if self.monitor_every:
             _update_extremes(extremes, ctrl.internal_state())
-        return RunResult(
+        result = RunResult(
             metrics=TrackingMetrics.from_accumulator(acc, period),
             duration=steps * period if diverged_at is None else diverged_at,
             diverged=diverged_at is not None,
             diverged_at=diverged_at,
             final_state=ctrl.internal_state(),
             state_extremes=extremes,
+            effort=effort.summary(),
+            capsized=tipped,
         )
+        if aborted is not None:
+            aborted.result = result
+            raise aborted
+        return result
 
 
 def _update_extremes(extremes: dict[str, tuple[list[float], list[float]]],

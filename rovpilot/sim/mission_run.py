@@ -19,13 +19,13 @@ from typing import Any
 import numpy as np
 
 from rovpilot.mission import Mission
-from rovpilot.sim.closed_loop import ClosedLoop, RunResult, StepRecord
+from rovpilot.sim.closed_loop import ClosedLoop, RunAborted, RunResult, StepRecord
 from rovpilot.sim.sensor_suite import SensorSetup, SensorSuite
 from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
 from rovpilot.world import Tank, nearest_face
 
 
-class CollisionError(RuntimeError):
+class CollisionError(RunAborted):
     """The vehicle's hull touched a tank wall or the floor."""
 
     def __init__(self, t: float, detail: str) -> None:
@@ -65,6 +65,7 @@ class FlightResult:
     collision: CollisionError | None
     dropped: int
     duration: float
+    partial: RunResult | None = None  # the run up to a collision (failed: diverged there)
 
 
 def wall_contact(tank: Tank, eta: np.ndarray, size: tuple[float, float, float]) -> str | None:
@@ -179,4 +180,5 @@ def fly_mission(mission: Mission, options: FlightOptions, log: str | Path | None
         collision=collision,
         dropped=recorder.dropped if recorder is not None else 0,
         duration=t_end,
+        partial=collision.result if collision is not None else None,
     )

@@ -78,24 +78,45 @@ def _fmt(v: float) -> str:
 
 
 COLUMNS = ("controller", "MSE x", "MSE y", "MSE z", "MAE x", "MAE y", "MAE z",
-           "max roll/pitch/yaw err (deg)", "RMS force (N)", "RMS moment (N m)", "sat (s)")
+           "max roll/pitch/yaw err (deg)", "RMS force (N)", "RMS moment (N m)",
+           "chatter RMS", "chatter >2 Hz", "energy (Wh)", "sat %", "supply-lim %")
+
+
+def _pct(v: float | None) -> str:
+    return "-" if v is None or v != v else f"{100.0 * v:.1f}"
 
 
 def _rows(results: Sequence[dict[str, Any]], K: float, paper: bool) -> list[list[str]]:
+    """Table rows at level K. Chatter RMS: N per control period of the thrust commands
+    (of tau, N / N m, with ideal actuation); energy from the supply (mechanical |tau.nu|
+    with ideal actuation)."""
     rows = []
     for r in results:
         if float(r["K"]) != K:
             continue
-        name = r["controller"] + (" (DIVERGED)" if r.get("diverged") else "")
-        rows.append([name, *(_fmt(v) for v in r["mse"]), *(_fmt(v) for v in r["mae"]),
+        flag = " (CAPSIZED)" if r.get("capsized") else (
+            " (COLLIDED)" if r.get("collided") else (" (DIVERGED)" if r.get("diverged")
+                                                     else ""))
+        energy = r.get("energy_Wh")
+        rows.append([r["controller"] + flag, *(_fmt(v) for v in r["mse"]),
+                     *(_fmt(v) for v in r["mae"]),
                      " / ".join(f"{v:.3f}" for v in r["max_angle_error_deg"]),
                      f"{r['rms_force']:.1f}", f"{r['rms_moment']:.1f}",
-                     f"{r['saturation_time']:.2f}"])
+                     _fmt(r.get("chatter_rms_N", float("nan"))),
+                     _pct(r.get("chatter_hf_share")),
+                     "-" if energy is None else f"{energy:.3g}",
+                     _pct(r.get("saturation_time")), _pct(r.get("supply_limited_time"))])
     if paper and K == PAPER_K:
         for name, vals in PAPER_TABLE2.items():
             rows.append([f"paper {name}", *(f"{v:.3f}" for v in vals["mse"]),
-                         *(f"{v:.3f}" for v in vals["mae"]), "~0.2 (fig.)", "-", "-", "-"])
+                         *(f"{v:.3f}" for v in vals["mae"]), "~0.2 (fig.)",
+                         *("-",) * (len(COLUMNS) - 8)])
     return rows
+
+
+def _heading(results: Sequence[dict[str, Any]], K: float) -> str:
+    label = next((r.get("disturbance") for r in results if float(r["K"]) == K), None)
+    return f"K = {K:g}" + (f" ({label})" if label else "")
 
 
 def text_table(results: Sequence[dict[str, Any]], paper: bool = True) -> str:
@@ -104,7 +125,7 @@ def text_table(results: Sequence[dict[str, Any]], paper: bool = True) -> str:
     for K in sorted({float(r["K"]) for r in results}):
         rows = [list(COLUMNS), *_rows(results, K, paper)]
         widths = [max(len(row[i]) for row in rows) for i in range(len(COLUMNS))]
-        out.append(f"K = {K:g}")
+        out.append(_heading(results, K))
         for row in rows:
             out.append("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)))
         out.append("")
@@ -115,7 +136,7 @@ def markdown_table(results: Sequence[dict[str, Any]], paper: bool = True) -> str
     """The same tables in markdown (for README)."""
     out = []
     for K in sorted({float(r["K"]) for r in results}):
-        out.append(f"**K = {K:g}**\n")
+        out.append(f"**{_heading(results, K)}**\n")
         out.append("| " + " | ".join(COLUMNS) + " |")
         out.append("|" + "---|" * len(COLUMNS))
         for row in _rows(results, K, paper):

@@ -1,4 +1,17 @@
-"""The named scenarios of docs/experiments.md (S1, S5), run in process.
+"""The named scenarios of docs/experiments.md (S1, S5) and the vehicle scenarios, run in
+process.
+
+Two kinds. The **paper** scenarios (``paper-table2`` and variants) reproduce the paper's
+simulation literally: its analytic helix, ideal unbounded actuation (tau applied as is),
+the exact model, the true state and 1 kHz control. They tell how the equations compare,
+not how a vehicle would fly. The **vehicle** scenarios (``vehicle-helix``, ``vehicle-lat``
+for paper-rov; ``vehicle-helix-bluerov2``, ``vehicle-lat-bluerov2`` for bluerov2-heavy)
+fly a mission exactly as ``rovpilot sim`` does (``rovpilot.sim.mission_run.fly_mission``):
+50 Hz control, 200 Hz plant, the navigator on simulated sensors, 10 % model error, eight
+T200 with lag, slew, integer PWM and the supply-current limit. Their disturbance level
+``K`` (see ``vehicle_disturbance``): K < 1 is a slowly varying first-order Gauss-Markov
+force/moment with standard deviation K times the vehicle's supply-limited authority per
+DOF (``rovpilot.vehicle.performance.axis_authority``); K >= 1 is the paper's K*rand.
 
 ``run_case`` runs one (scenario, controller, K, seed) and returns a JSON-ready dict; it
 is a top-level function so worker processes can run cases in parallel.
@@ -19,6 +32,7 @@ step); a 600 s check with these gains gives the same max errors (within 5 %) at 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -57,16 +71,53 @@ class Scenario:
     perturbation: tuple[float, float, float] | None = None  # mass, added mass, damping
     noise_eta: tuple[float, float] | None = None  # estimate noise: position m, attitude rad
     noise_nu: tuple[float, float] = (0.0, 0.0)  # linear m/s, angular rad/s
+    mission: str | None = None  # vehicle scenario: package mission rovpilot/sim/missions/
 
 
 _TABLE2 = dict(duration=20.0, plant_dt=0.001, control_period=0.001,
                eta0=(0.0, 10.0, 0.0, 0.0, 0.0, 0.0), K_values=(1.0, 10.0, 100.0),
                seeds=(101, 102, 103), tuning_seeds=(1, 2))
 
+#: Correlation time (s) of the vehicle scenarios' Gauss-Markov disturbance.
+MARKOV_TIME_S = 5.0
+#: Model error of the vehicle scenarios: mass and inertia, added mass, damping.
+VEHICLE_PERTURBATION = (0.1, 0.1, -0.1)
+#: Vehicle scenarios' disturbance levels: Gauss-Markov at 10, 25, 50 % of the authority,
+#: then the paper's K*rand at K = 1, 10, 30.
+VEHICLE_LEVELS = (0.1, 0.25, 0.5, 1.0, 10.0, 30.0)
+#: Start poses of the scenario missions (their [start] tables; the flight starts there).
+_HELIX_START = (9.75, 19.25, 1.0, 0.0, 0.0, 0.0)
+_LAT_START = (5.0, 5.0, 3.0, 0.0, 0.0, 0.0)
+
+
+def _vehicle(name: str, mission: str, vehicle: str, gains: str, duration: float,
+             eta0: tuple[float, ...], what: str) -> Scenario:
+    return Scenario(
+        name=name,
+        description=f"{what} flown as a vehicle flies it ({vehicle}): 50 Hz control, "
+                    "navigator on simulated sensors, 10 % model error, 8 T200 with lag, slew, "
+                    "PWM and supply limit; K < 1 Gauss-Markov at K x authority, K >= 1 K*rand",
+        duration=duration, plant_dt=0.005, control_period=0.02,
+        eta0=eta0, K_values=VEHICLE_LEVELS, seeds=(101, 102, 103), tuning_seeds=(1, 2),
+        actuation="thrusters", vehicle=vehicle, bar=False, default_gains=gains,
+        tuning_start=gains, perturbation=VEHICLE_PERTURBATION, mission=mission)
+
+
 SCENARIOS: dict[str, Scenario] = {
+    "vehicle-helix": _vehicle("vehicle-helix", "helix", "paper-rov", "default", 121.0,
+                              _HELIX_START, "The paper's helix (radius 8 m, 0.5 m/s, one turn)"),
+    "vehicle-lat": _vehicle("vehicle-lat", "line_arc_turn", "paper-rov", "default", 52.0,
+                            _LAT_START, "Line, arc, turn and line at 0.15 m/s"),
+    "vehicle-helix-bluerov2": _vehicle(
+        "vehicle-helix-bluerov2", "helix", "bluerov2-heavy", "bluerov2-heavy", 121.0, _HELIX_START,
+        "The paper's helix (radius 8 m, 0.5 m/s, one turn)"),
+    "vehicle-lat-bluerov2": _vehicle(
+        "vehicle-lat-bluerov2", "line_arc_turn", "bluerov2-heavy", "bluerov2-heavy", 52.0,
+        _LAT_START, "Line, arc, turn and line at 0.15 m/s"),
     "paper-table2": Scenario(
         name="paper-table2",
-        description="Helix tracking, K*rand disturbance, ideal actuation (paper Table 2)",
+        description="The paper's Table 2 literally: helix, K*rand, ideal unbounded actuation, "
+                    "exact model, true state, 1 kHz (compares equations, not vehicles)",
         default_gains="tuned", tuning_start="ideal-1khz", **_TABLE2),  # type: ignore[arg-type]
     "paper-table2-realistic": Scenario(
         name="paper-table2-realistic",
@@ -137,15 +188,82 @@ def build_loop(scenario: Scenario, controller: str, K: float, seed: int,
                       monitor_every=scenario.monitor_every)
 
 
+def vehicle_disturbance(level: float, params: Any) -> Any:
+    """The disturbance of a vehicle scenario at ``level``: K*rand with K = level when
+    level >= 1; else a first-order Gauss-Markov force/moment (body frame, zero mean,
+    correlation time ``MARKOV_TIME_S``) with per-DOF standard deviation level x the
+    supply-limited authority of ``params`` (``performance.axis_authority``)."""
+    from rovpilot.vehicle.disturbance import DisturbanceConfig
+    from rovpilot.vehicle.performance import axis_authority
+
+    if level < 0.0:
+        raise ValueError(f"disturbance level must be >= 0, got {level!r}")
+    if level >= 1.0:
+        return DisturbanceConfig.paper(level)
+    if level == 0.0:
+        return DisturbanceConfig()
+    sigma = tuple(float(v) for v in level * axis_authority(params))
+    return DisturbanceConfig(mode="markov", sigma=sigma, hold_time=MARKOV_TIME_S)
+
+
+def disturbance_label(scenario: Scenario, K: float) -> str:
+    """How a table names disturbance level ``K`` of ``scenario``."""
+    if scenario.mission is None or K >= 1.0:
+        return f"K*rand, K = {K:g}"
+    return f"Gauss-Markov {100.0 * K:g} % of authority" if K > 0.0 else "no disturbance"
+
+
+def load_scenario_mission(scenario: Scenario) -> Any:
+    """The ``Mission`` a vehicle scenario flies, for its vehicle preset."""
+    from rovpilot.mission import loads_mission
+
+    if scenario.mission is None:
+        raise ValueError(f"scenario {scenario.name!r} flies no mission")
+    resource = resources.files("rovpilot.sim") / "missions" / f"{scenario.mission}.toml"
+    text = resource.read_text(encoding="utf-8").replace(
+        'vehicle = "paper-rov"', f'vehicle = "{scenario.vehicle}"')
+    return loads_mission(text, source=f"scenario:{scenario.name}")
+
+
+def fly_case(scenario: Scenario, controller: str, K: float, seed: int, gains: Any = None,
+             duration: float | None = None) -> dict[str, Any]:
+    """One case of a vehicle scenario through ``fly_mission`` (no log): its summary,
+    failed (diverged) on a wall collision, with ``collision`` naming it."""
+    from rovpilot.sim.mission_run import FlightOptions, fly_mission
+    from rovpilot.vehicle.disturbance import PerturbationConfig
+    from rovpilot.vehicle.loader import load_preset
+
+    params = load_preset(scenario.vehicle)
+    options = FlightOptions(
+        controller=controller, gains=gains, vehicle=scenario.vehicle, seed=seed,
+        control_rate=1.0 / scenario.control_period, plant_rate=1.0 / scenario.plant_dt,
+        disturbance=vehicle_disturbance(K, params),
+        perturbation=PerturbationConfig(*(scenario.perturbation or (0.0, 0.0, 0.0))),
+        duration=scenario.duration if duration is None else duration)
+    flight = fly_mission(load_scenario_mission(scenario), options, None)
+    result = flight.run if flight.run is not None else flight.partial
+    assert result is not None  # fly_mission returns one or the other
+    out = result.summary()
+    out["collision"] = None if flight.collision is None else flight.collision.detail
+    return out
+
+
 def run_case(scenario_name: str, controller: str, K: float, seed: int,
              gains: Any = None, duration: float | None = None) -> dict[str, Any]:
     """Run one case; the result summary plus its identifiers. ``gains``: preset name,
-    path or mapping (None: the default preset); ``duration`` overrides the scenario's."""
+    path or mapping (None: the scenario's default preset); ``duration`` overrides the
+    scenario's."""
     scenario = get_scenario(scenario_name)
+    head = {"scenario": scenario.name, "controller": controller, "K": K, "seed": seed,
+            "disturbance": disturbance_label(scenario, K)}
+    if scenario.mission is not None:
+        head.update(fly_case(scenario, controller, K, seed,
+                             scenario.default_gains if gains is None else gains, duration))
+        return head
     loop = build_loop(scenario, controller, K, seed, gains)
     result = loop.run(scenario.duration if duration is None else duration,
                       eta0=np.asarray(scenario.eta0))
-    out = {"scenario": scenario.name, "controller": controller, "K": K, "seed": seed}
+    out = head
     out.update(result.summary())
     if scenario.monitor_every:
         out["final_state"] = result.final_state
@@ -175,5 +293,33 @@ def aggregate(cases: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "rms_moment": float(np.mean([i["rms_moment"] for i in items])),
             "saturation_time": float(np.mean([i["saturation_time"] for i in items])),
             "diverged": any(i["diverged"] for i in items),
+            **_effort_aggregate(items),
         })
+    return out
+
+
+#: Effort keys of a case summary: averaged over seeds (NaN-aware).
+_MEAN_KEYS = ("chatter_rms_N", "chatter_hf_share", "energy_Wh", "charge_Ah", "rms_thrust_N",
+              "supply_limited_time")
+
+
+def _effort_aggregate(items: list[dict[str, Any]]) -> dict[str, Any]:
+    """Seed aggregate of the effort keys (mean; max for peaks; any for flags), for the
+    cases that have them."""
+    out: dict[str, Any] = {}
+    for key in _MEAN_KEYS:
+        vals = [i[key] for i in items if key in i]
+        if vals:
+            arr = np.asarray(vals, dtype=float)
+            out[key] = float(np.nanmean(arr)) if np.isfinite(arr).any() else float("nan")
+    peaks = [i["peak_thrust_N"] for i in items if "peak_thrust_N" in i]
+    if peaks:
+        out["peak_thrust_N"] = [float(v) for v in np.max(peaks, axis=0)]
+    out["capsized"] = any(bool(i.get("capsized", False)) for i in items)
+    out["collided"] = any(i.get("collision") is not None for i in items)
+    if "disturbance" in items[0]:
+        out["disturbance"] = items[0]["disturbance"]
+    for key in ("chatter_signal", "energy_kind"):
+        if key in items[0]:
+            out[key] = items[0][key]
     return out

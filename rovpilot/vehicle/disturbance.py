@@ -16,7 +16,7 @@ import numpy as np
 
 from rovpilot.vehicle.params import FloatArray
 
-DisturbanceMode = Literal["none", "gaussian", "paper"]
+DisturbanceMode = Literal["none", "gaussian", "markov", "paper"]
 
 _BLOCK = 4096  # steps of disturbance drawn at a time
 
@@ -35,7 +35,10 @@ class DisturbanceConfig:
     """What disturbs the vehicle.
 
     ``mode``: ``none``; ``gaussian`` - per DOF a normal draw with ``mean`` and ``sigma``
-    (N or N m) held for ``hold_time`` seconds; ``paper`` - the paper's literal ``K*rand``:
+    (N or N m) held for ``hold_time`` seconds; ``markov`` - per DOF a first-order
+    Gauss-Markov process with ``mean``, stationary standard deviation ``sigma`` and
+    correlation time ``hold_time`` (s): x' = -(x - mean)/hold_time + white noise, started
+    from a stationary draw (slowly varying, no jumps); ``paper`` - the paper's literal ``K*rand``:
     uniform [0, 1) times ``K`` on every DOF, redrawn every step (mean K/2, never zero-mean).
     ``current_ned``: a steady water current (m/s, NED), active in every mode.
     """
@@ -48,8 +51,9 @@ class DisturbanceConfig:
     current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        if self.mode not in ("none", "gaussian", "paper"):
-            raise ValueError(f"unknown disturbance mode {self.mode!r} (none, gaussian, paper)")
+        if self.mode not in ("none", "gaussian", "markov", "paper"):
+            raise ValueError(f"unknown disturbance mode {self.mode!r} "
+                             "(none, gaussian, markov, paper)")
         object.__setattr__(self, "mean", _six(self.mean, "mean"))
         object.__setattr__(self, "sigma", _six(self.sigma, "sigma"))
         object.__setattr__(self, "hold_time", _six(self.hold_time, "hold_time"))
@@ -97,6 +101,7 @@ class DisturbanceGenerator:
         self._rng = np.random.default_rng(self.seed)
         self._held = np.zeros(6)
         self._left = np.zeros(6, dtype=np.int64)
+        self._markov_started = False
         self._block = np.zeros((_BLOCK, 6))
         self._index = _BLOCK
 
@@ -121,6 +126,21 @@ class DisturbanceGenerator:
                     self._left[dof] -= n
                     pos += n
             self._block = block
+        elif cfg.mode == "markov":
+            mean = np.asarray(cfg.mean)
+            sigma = np.asarray(cfg.sigma)
+            a = np.exp(-self.dt / np.asarray(cfg.hold_time))
+            if not self._markov_started:  # stationary start: deviation ~ N(0, sigma^2)
+                self._held = sigma * self._rng.standard_normal(6)
+                self._markov_started = True
+            noise = self._rng.standard_normal((_BLOCK, 6)) * (sigma * np.sqrt(1.0 - a * a))
+            block = np.empty((_BLOCK, 6))
+            dev = self._held
+            for k in range(_BLOCK):
+                dev = a * dev + noise[k]
+                block[k] = dev
+            self._held = dev
+            self._block = block + mean
         else:
             self._block = np.zeros((_BLOCK, 6))
         self._index = 0

@@ -11,6 +11,7 @@ within its T200 limits) and (2) the thrusters' total current stays within
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -124,3 +125,35 @@ def max_steady_speed(params: VehicleParams, axis: str, voltage: float | None = N
 def speed_table(params: VehicleParams, voltage: float | None = None) -> list[SpeedLimit]:
     """``max_steady_speed`` for every axis and both directions (x+, x-, y+, y-, z+, z-)."""
     return [max_steady_speed(params, axis, voltage, d) for axis in AXES for d in ("+", "-")]
+
+
+DOF_NAMES = ("X", "Y", "Z", "K", "M", "N")
+
+
+def axis_authority(params: VehicleParams, voltage: float | None = None) -> FloatArray:
+    """Supply-limited pure-axis authority (6,: N for X, Y, Z; N m for K, M, N, body frame):
+    per DOF the largest |tau_i| the allocator achieves without scaling it (every thruster
+    within its T200 limits at ``voltage``, V, default nominal) with the thrusters' total
+    current within the supply limit; the weaker of the two directions. Bisection, 1e-4
+    relative."""
+    volt = params.thrusters.voltage if voltage is None else float(voltage)
+    allocator = Allocator.from_params(params, volt)
+    limit = params.thrusters.supply_current_limit
+    f_max = float(max(allocator.f_max_fwd.max(), allocator.f_max_rev.max()))
+    out = np.zeros(6)
+    for i in range(6):
+        best = math.inf
+        for sign in (1.0, -1.0):
+            def ok(mag: float, i: int = i, sign: float = sign) -> bool:
+                tau = np.zeros(6)
+                tau[i] = sign * mag
+                res = allocator.allocate(tau)
+                current = float(np.sum(t200.current_from_thrust(res.thrust, volt)))
+                return res.scale >= 1.0 - 1e-12 and current <= limit
+            lo, hi = 0.0, f_max * allocator.n * 2.0  # no lever arm here exceeds 2 m
+            while hi - lo > 1e-4 * max(hi, 1e-9) and hi > 1e-9:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+            best = min(best, lo)
+        out[i] = best
+    return out

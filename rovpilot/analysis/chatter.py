@@ -1,5 +1,7 @@
 """Thruster activity in one streaming pass: saturation per thruster and over time, and
-chattering (how much and how often the PWM command reverses direction between steps)."""
+chattering (how much and how often the PWM command reverses direction between steps, and
+the RMS period-to-period thrust change and share of thrust power above 2 Hz, computed by
+``rovpilot.sim.effort.ChatterMeter`` as for every simulated run)."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from rovpilot.record.reader import FloatArray, TopicArrays
+from rovpilot.sim.effort import ChatterMeter
 
 #: PWM steps smaller than this (µs) are not counted as a change of direction.
 REVERSAL_DEADBAND_US = 2.0
@@ -30,6 +33,7 @@ class ThrusterActivity:
         self._last_dir: FloatArray | None = None
         self._bin_n = np.zeros(bins)
         self._bin_sat = np.zeros(bins)
+        self._thrust: ChatterMeter | None = None
 
     def add(self, batch: TopicArrays) -> None:
         """Feed a batch of /thrusters/command (others are ignored)."""
@@ -64,6 +68,29 @@ class ThrusterActivity:
             self._last_dir[j] = moves[-1]  # type: ignore[index]
         self._last = pwm[-1:]
         self.n += pwm.shape[0]
+        self._add_thrust(batch, width)
+
+    def _add_thrust(self, batch: TopicArrays, width: int) -> None:
+        """Feed the commanded thrusts (N) to the chatter meter; its sample period is the
+        median step of the first batch with two or more commands."""
+        thrust = batch.fields.get("thrust")
+        if thrust is None or np.asarray(thrust).size != len(batch) * width:
+            return
+        rows = np.asarray(thrust, dtype=float).reshape(len(batch), width)
+        if self._thrust is None or self._thrust.width != width:
+            steps = np.diff(np.asarray(batch.t, dtype=float))
+            steps = steps[steps > 0.0]
+            if steps.size == 0:
+                return
+            self._thrust = ChatterMeter(width, float(np.median(steps)))
+        self._thrust.add_rows(rows)
+
+    def _thrust_figures(self) -> dict[str, Any]:
+        if self._thrust is None:
+            return {}
+        f = self._thrust.figures()
+        return {"chatter_rms_N": f.chatter_rms, "chatter_hf_share": f.hf_share,
+                "rms_thrust_N": f.rms, "peak_thrust_N": f.peak}
 
     def result(self) -> dict[str, Any] | None:
         """JSON-ready figures, or None without PWM commands."""
@@ -77,6 +104,7 @@ class ThrusterActivity:
             "saturated_fraction": (self._sat / self.n).tolist(),
             "mean_abs_dpwm_us": (self._dpwm / steps).tolist(),
             "reversals_per_s": (self._rev / self.span_s).tolist(),
+            **self._thrust_figures(),
             "saturation_over_time": {
                 "t_s": (self.start_s + (np.arange(self.bins) + 0.5) * self.span_s
                         / self.bins).tolist(),

@@ -92,6 +92,10 @@ def format_table(r: dict[str, Any]) -> str:
             f"{100 * v:.1f}" for v in thr["saturated_fraction"]) + "; mean |dPWM| us/step "
             + " ".join(f"{v:.1f}" for v in thr["mean_abs_dpwm_us"]) + "; reversals/s "
             + " ".join(f"{v:.1f}" for v in thr["reversals_per_s"]))
+        if "chatter_rms_N" in thr:
+            out.append(f"thrust chattering: RMS change {thr['chatter_rms_N']:.3g} N per "
+                       f"command, {100 * thr['chatter_hf_share']:.1f} % of thrust power "
+                       f"above 2 Hz; RMS thrust {thr['rms_thrust_N']:.3g} N")
     est = r["estimate_error"]
     if est:
         mae = est["mae"]

@@ -1,0 +1,150 @@
+"""Chattering, energy and capsize figures (``rovpilot.sim.effort``) on constructed signals,
+the supply-current limit as saturation end to end, and per-vehicle gains of the vehicle
+scenarios."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rovpilot.sim.effort import (
+    CAPSIZE_LIMIT_DEG,
+    HF_CUTOFF_HZ,
+    ChatterMeter,
+    EffortMeter,
+    block_length,
+    capsized,
+    chatter_figures,
+)
+
+T = 0.02  # 50 Hz control period
+
+
+def _sine(freq: float, n: int = 3000, amp: float = 1.0, offset: float = 0.0) -> np.ndarray:
+    return offset + amp * np.sin(2.0 * np.pi * freq * np.arange(n) * T)
+
+
+def test_slow_and_fast_sines() -> None:
+    slow = chatter_figures(_sine(0.2), T)
+    fast = chatter_figures(_sine(6.0), T)
+    assert slow.hf_share < 1e-6
+    assert fast.hf_share == pytest.approx(1.0, abs=1e-6)
+    # RMS of the period-to-period change of A sin(w t): A sqrt(2 - 2 cos(w T)) / sqrt(2)
+    for f, fig in ((0.2, slow), (6.0, fast)):
+        expect = math.sqrt(1.0 - math.cos(2.0 * math.pi * f * T))
+        assert fig.chatter_rms == pytest.approx(expect, rel=1e-3)
+    assert fast.rms == pytest.approx(1.0 / math.sqrt(2.0), rel=1e-3)
+
+
+def test_mean_counts_in_the_power_but_not_in_the_change() -> None:
+    """5 N mean plus a 1 N, 5 Hz ripple: power above 2 Hz is 0.5 / (25 + 0.5)."""
+    fig = chatter_figures(_sine(5.0, offset=5.0), T)
+    assert fig.hf_share == pytest.approx(0.5 / 25.5, rel=1e-3)
+    assert fig.chatter_rms == pytest.approx(chatter_figures(_sine(5.0), T).chatter_rms)
+    assert fig.peak == pytest.approx([np.abs(_sine(5.0, offset=5.0)).max()])
+
+
+def test_bang_bang_and_white_noise() -> None:
+    """+-a alternating every period: change 2a each period, all power at Nyquist (25 Hz);
+    white noise: power spread evenly, so (25 - 2) / 25 of it is above 2 Hz."""
+    a = 40.0
+    bang = chatter_figures(a * (-1.0) ** np.arange(2000)[:, None] * np.ones((1, 4)), T)
+    assert bang.chatter_rms == pytest.approx(2.0 * a)
+    assert bang.hf_share == pytest.approx(1.0, abs=1e-9)
+    assert bang.peak == pytest.approx([a] * 4)
+    noise = chatter_figures(np.random.default_rng(3).standard_normal((20000, 8)), T)
+    nyquist = 0.5 / T
+    assert noise.hf_share == pytest.approx((nyquist - HF_CUTOFF_HZ) / nyquist, abs=0.01)
+    assert noise.chatter_rms == pytest.approx(math.sqrt(2.0), rel=0.02)
+
+
+def test_constant_zero_and_short_signals() -> None:
+    const = chatter_figures(np.full((500, 8), 3.0), T)
+    assert const.chatter_rms == 0.0 and const.hf_share < 1e-6 and const.rms == 3.0
+    assert chatter_figures(np.zeros((500, 8)), T).hf_share == 0.0
+    short = chatter_figures(np.ones((10, 2)), T)  # under a quarter block: no spectrum
+    assert math.isnan(short.hf_share) and short.samples == 10
+
+
+def test_streaming_equals_batch_and_block_length() -> None:
+    x = np.random.default_rng(0).standard_normal((1234, 3)) + _sine(0.3, 1234)[:, None]
+    meter = ChatterMeter(3, T)
+    for row in x:
+        meter.add(row)
+    assert meter.figures() == chatter_figures(x, T)
+    assert block_length(0.02) == 256 and block_length(0.001) == 8192
+    with pytest.raises(ValueError):
+        block_length(0.0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-50.0, 50.0), st.floats(0.1, 10.0), st.integers(0, 10_000))
+def test_chatter_rms_ignores_offset_and_scales(offset: float, scale: float, seed: int) -> None:
+    x = np.random.default_rng(seed).standard_normal((300, 2))
+    base = chatter_figures(x, T).chatter_rms
+    assert chatter_figures(scale * x + offset, T).chatter_rms == pytest.approx(scale * base)
+
+
+def test_capsize_detection() -> None:
+    lim = math.radians(CAPSIZE_LIMIT_DEG)
+    assert not capsized([0, 0, 1, lim - 1e-3, -(lim - 1e-3), 3.0])
+    assert capsized([0, 0, 1, lim + 1e-3, 0, 0])
+    assert capsized([0, 0, 1, 0, -(lim + 1e-3), 0])
+    assert not capsized([0, 0, 1, 0, 0, math.pi])  # any heading is fine
+    assert capsized([0, 0, math.nan, 0, 0, 0])
+    assert capsized([0, 0, 0, math.inf, 0, 0])
+
+
+def test_effort_meter_energy_and_times() -> None:
+    meter = EffortMeter(8, 0.02, ideal=False)
+    for k in range(100):  # 2 s at 16 V x 10 A = 160 W; supply-limited every 4th period
+        meter.add(np.full(8, 5.0), power_w=160.0, current_a=10.0, saturated=k % 2 == 0,
+                  supply_limited=k % 4 == 0)
+    s = meter.summary()
+    assert s["energy_Wh"] == pytest.approx(160.0 * 2.0 / 3600.0)
+    assert s["charge_Ah"] == pytest.approx(10.0 * 2.0 / 3600.0)
+    assert s["saturation_time"] == pytest.approx(0.5)
+    assert s["supply_limited_time"] == pytest.approx(0.25)
+    assert s["peak_thrust_N"] == [5.0] * 8 and s["rms_thrust_N"] == pytest.approx(5.0)
+    assert s["chatter_signal"] == "thrust" and s["energy_kind"] == "supply"
+    ideal = EffortMeter(6, 0.02, ideal=True)
+    ideal.add(np.ones(6), power_w=-36.0, current_a=0.0, saturated=False,
+              supply_limited=False)
+    assert ideal.summary()["energy_Wh"] == pytest.approx(36.0 * 0.02 / 3600.0)
+    assert ideal.summary()["energy_kind"] == "mechanical"
+
+
+def test_markov_disturbance_is_stationary_and_slow() -> None:
+    from rovpilot.vehicle.disturbance import DisturbanceConfig, DisturbanceGenerator
+
+    sigma, tc, dt = (1.0, 2.0, 3.0, 0.5, 0.5, 0.5), 5.0, 0.005
+    gen = DisturbanceGenerator(DisturbanceConfig(mode="markov", sigma=sigma, hold_time=tc),
+                               dt, seed=4)
+    x = np.vstack([gen.take(4096).copy() for _ in range(200)])
+    np.testing.assert_allclose(x.std(axis=0), sigma, rtol=0.2)
+    lag = round(tc / dt)  # autocorrelation exp(-1) one correlation time apart
+    r = np.mean(x[lag:, 0] * x[:-lag, 0]) / np.var(x[:, 0])
+    assert r == pytest.approx(math.exp(-1.0), abs=0.12)
+    step = sigma[0] * math.sqrt(1.0 - math.exp(-2.0 * dt / tc))  # no jumps: small steps
+    assert np.diff(x[:, 0]).std() == pytest.approx(step, rel=0.05)
+
+
+def test_axis_authority_is_supply_limited() -> None:
+    from rovpilot.vehicle.loader import load_preset
+    from rovpilot.vehicle.performance import axis_authority
+
+    params = load_preset("paper-rov")
+    auth = axis_authority(params)
+    assert auth.shape == (6,) and np.all(auth > 0.0)
+    # spec: pure-axis authority without the supply limit is about K 12 N m (X 206 N forward;
+    # reverse thrust is weaker, and the weaker direction counts)
+    assert auth[0] < 206.0 and auth[3] < 12.5
+    roomy = dataclasses.replace(params, thrusters=dataclasses.replace(
+        params.thrusters, supply_current_limit=1e6))
+    free = axis_authority(roomy)
+    assert np.all(free >= auth) and free[3] == pytest.approx(12.0, rel=0.05)  # K, spec

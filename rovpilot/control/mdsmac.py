@@ -6,8 +6,12 @@ Per DOF (elementwise gains, e = eta_d - eta in NED, angles wrapped):
     lambda_eff = alpha1 (lambda1 + lambda_d) + (1 - alpha1) lambda2
     eta_r_dot  = eta_d_dot + lambda_eff e          (s = eta_r_dot - eta_dot)
     a_r        = eta_d_ddot + lambda_eff e_dot + lambda_eff_dot e
-    tau        = M v_r_dot + C(nu) v_r + D(nu) v_r + g(eta) + J^T [K1 s + K2 sat(s/phi)
+    tau        = M v_r_dot + C(nu) v_r + D(nu) v_r + g(eta) + J^T [K1 s_f + K2 sat(s_f/phi)
                  + h - tau_d_hat]
+
+s_f is s through a first-order low-pass of time constant ``s_filter`` (0: s_f = s): the
+feedback and every adaptation law see s_f, so sensor noise in e_dot reaches the thrusters
+(and the adaptive gains) attenuated above 1 / (2 pi s_filter) Hz.
 
 alpha1 follows rho(chi) = chi^2 / (1 + chi^2), chi = max(|e|/e0, |tau_d_hat|/tau0),
 through a first-order filter (t_alpha), so alpha1_dot is known. lambda_d, K1, K2, h and
@@ -54,14 +58,15 @@ GAIN_NAMES: tuple[str, ...] = (
     "tau0",  # disturbance scale of the blend (N)
     "t_alpha",  # blend filter time constant (s, >= 0.5)
     "alpha1_init",  # initial alpha1 in [0, 1]
+    "s_filter",  # time constant of the low-pass on s (s; 0: none)
 )
-STATE_NAMES: tuple[str, ...] = ("lambda_d", "K1", "K2", "h", "tau_d_hat", "alpha1")
+STATE_NAMES: tuple[str, ...] = ("lambda_d", "K1", "K2", "h", "tau_d_hat", "alpha1", "s_f")
 DIAG_NAMES: tuple[str, ...] = ("s", "lambda_eff", "e")
 
 (G_L1, G_L2, G_K1, G_K2, G_PHI, G_GAM1, G_GAM2, G_ZETA, G_SIGL, G_LDMAX, G_K1MAX, G_K2MAX,
  G_SIG1, G_SIG2, G_DZ, G_DZE, G_HA, G_HB, G_HMAX, G_EPS, G_SIGD, G_DZD, G_TMAX, G_E0,
- G_TAU0, G_TA, G_A1I) = range(len(GAIN_NAMES))
-S_LD, S_K1, S_K2, S_H, S_TD, S_A1, S_S, S_LEFF, S_E = range(9)
+ G_TAU0, G_TA, G_A1I, G_SF) = range(len(GAIN_NAMES))
+S_LD, S_K1, S_K2, S_H, S_TD, S_A1, S_SF, S_S, S_LEFF, S_E = range(10)
 
 
 @numba.njit(cache=True)
@@ -90,7 +95,12 @@ def mdsmac_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu
         td = S[S_TD, i]
         lam1, lam2 = G[G_L1, i], G[G_L2, i]
         lam = a1 * (lam1 + ld) + (1.0 - a1) * lam2
-        s = lam * ei + edot
+        s_raw = lam * ei + edot
+        # s_f: first-order low-pass of s (backward Euler; restarts at s when dt = 0)
+        t_f = G[G_SF, i]
+        filtered = t_f > 0.0 and dt > 0.0
+        s = S[S_SF, i] + dt / (t_f + dt) * (s_raw - S[S_SF, i]) if filtered else s_raw
+        S[S_SF, i] = s
         # blend weight: first-order filter of rho(chi)
         chi = max(abs(ei) / G[G_E0, i], abs(td) / G[G_TAU0, i])
         rho = chi * chi / (1.0 + chi * chi)
@@ -112,7 +122,7 @@ def mdsmac_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu
                                      G[G_HMAX, i], False)
         rates[4, i] = projected_rate(td, -s, s, G[G_DZD, i], G[G_EPS, i], G[G_SIGD, i], 0.0,
                                      -G[G_TMAX, i], G[G_TMAX, i], frozen)
-        S[S_S, i] = s
+        S[S_S, i] = s_raw
         S[S_LEFF, i] = lam
         S[S_E, i] = ei
         if dt > 0.0:
@@ -133,7 +143,7 @@ def mdsmac_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu
 
 def check_mdsmac_gains(gains: dict[str, FloatArray]) -> None:
     """Raise ValueError naming the gain when the MDSMAC gains are inconsistent."""
-    positive = ("boundary", "e0", "tau0", "t_alpha")
+    positive = ("boundary", "e0", "tau0", "t_alpha")  # s_filter >= 0 (0: no filter)
     nonneg = tuple(g for g in GAIN_NAMES if g not in positive)
     for key in positive:
         if np.any(gains[key] <= 0.0):

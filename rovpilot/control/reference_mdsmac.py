@@ -40,7 +40,8 @@ class ReferenceMDSMAC:
         g = self.g
         z = np.zeros(6)
         self.state = {"lambda_d": z.copy(), "K1": g["k1"].copy(), "K2": g["k2"].copy(),
-                      "h": z.copy(), "tau_d_hat": z.copy(), "alpha1": g["alpha1_init"].copy()}
+                      "h": z.copy(), "tau_d_hat": z.copy(), "alpha1": g["alpha1_init"].copy(),
+                      "s_f": z.copy()}
         self.t_prev: float | None = None
         self.frozen = False
 
@@ -60,7 +61,13 @@ class ReferenceMDSMAC:
         edot = reference.eta_dot - J @ nu
         a1, ld = st["alpha1"], st["lambda_d"]
         lam = a1 * (g["lambda1"] + ld) + (1.0 - a1) * g["lambda2"]
-        s = lam * e + edot
+        s_raw = lam * e + edot
+        t_f = g["s_filter"]  # low-pass of s, backward Euler; s itself at a restart
+        if dt > 0.0:
+            s = np.where(t_f > 0.0, st["s_f"] + dt / (t_f + dt) * (s_raw - st["s_f"]), s_raw)
+        else:
+            s = s_raw
+        st["s_f"] = s
         chi = np.maximum(np.abs(e) / g["e0"], np.abs(st["tau_d_hat"]) / g["tau0"])
         a1_dot = (chi**2 / (1.0 + chi**2) - a1) / g["t_alpha"]
         free = 0.0 if self.frozen else 1.0

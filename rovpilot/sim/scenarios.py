@@ -104,15 +104,17 @@ def _vehicle(name: str, mission: str, vehicle: str, gains: str, duration: float,
 
 
 SCENARIOS: dict[str, Scenario] = {
-    "vehicle-helix": _vehicle("vehicle-helix", "helix", "paper-rov", "default", 121.0,
-                              _HELIX_START, "The paper's helix (radius 8 m, 0.5 m/s, one turn)"),
-    "vehicle-lat": _vehicle("vehicle-lat", "line_arc_turn", "paper-rov", "default", 52.0,
-                            _LAT_START, "Line, arc, turn and line at 0.15 m/s"),
-    "vehicle-helix-bluerov2": _vehicle(
-        "vehicle-helix-bluerov2", "helix", "bluerov2-heavy", "bluerov2-heavy", 121.0, _HELIX_START,
+    "vehicle-helix": _vehicle(
+        "vehicle-helix", "helix", "paper-rov", "vehicle-paper-rov", 121.0, _HELIX_START,
         "The paper's helix (radius 8 m, 0.5 m/s, one turn)"),
+    "vehicle-lat": _vehicle(
+        "vehicle-lat", "line_arc_turn", "paper-rov", "vehicle-paper-rov", 52.0, _LAT_START,
+        "Line, arc, turn and line at 0.15 m/s"),
+    "vehicle-helix-bluerov2": _vehicle(
+        "vehicle-helix-bluerov2", "helix", "bluerov2-heavy", "vehicle-bluerov2-heavy", 121.0,
+        _HELIX_START, "The paper's helix (radius 8 m, 0.5 m/s, one turn)"),
     "vehicle-lat-bluerov2": _vehicle(
-        "vehicle-lat-bluerov2", "line_arc_turn", "bluerov2-heavy", "bluerov2-heavy", 52.0,
+        "vehicle-lat-bluerov2", "line_arc_turn", "bluerov2-heavy", "vehicle-bluerov2-heavy", 52.0,
         _LAT_START, "Line, arc, turn and line at 0.15 m/s"),
     "paper-table2": Scenario(
         name="paper-table2",

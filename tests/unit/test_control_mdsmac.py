@@ -24,10 +24,15 @@ def model() -> VehicleModel:
     return VehicleModel(load_preset("paper-rov"))
 
 
-@pytest.mark.parametrize("preset", ["default", "paper", "paper-longrun"])
+@pytest.mark.parametrize("preset", ["default", "paper", "paper-longrun", "s-filtered"])
 def test_fast_mdsmac_matches_numpy_reference(model: VehicleModel, preset: str) -> None:
-    gains = load_gains("mdsmac", preset)
-    fast = make_controller("mdsmac", model, preset)
+    if preset == "s-filtered":  # the low-pass on s, with the frozen / restart cases below
+        over = {"s_filter": [0.05, 0.02, 0.1, 0.0, 0.03, 0.05]}
+        gains = load_gains("mdsmac", "default", overrides=over)
+        fast = make_controller("mdsmac", model, over)
+    else:
+        gains = load_gains("mdsmac", preset)
+        fast = make_controller("mdsmac", model, preset)
     ref = ReferenceMDSMAC(model, gains)
     plant = Plant(model.params, 0.001, actuation="ideal",
                   disturbance=DisturbanceConfig.paper(30.0), seed=4)

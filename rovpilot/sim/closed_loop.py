@@ -158,9 +158,18 @@ class ClosedLoop:
         self.substeps = round(ratio)
         self.control_period = self.substeps * plant.dt
         self.monitor_every = int(monitor_every)
+        allocator_at = None
+        if allocator is not None and hasattr(allocator, "f_max_fwd"):  # an ``Allocator``
+            from rovpilot.vehicle.allocation import Allocator
+
+            nominal = plant.nominal  # type: ignore[attr-defined]
+
+            def allocator_at(volts: float) -> Allocator:  # thrust limits at a new voltage
+                return Allocator.from_params(nominal, volts)
         self.step = ControlStep(controller, trajectory, allocator=allocator,
                                 params=None if allocator is None else plant.nominal,  # type: ignore[attr-defined]
-                                voltage=None if allocator is None else plant.voltage)
+                                voltage=None if allocator is None else plant.voltage,
+                                allocator_at=allocator_at)
 
     def run(self, duration: float, eta0: ArrayLike | None = None,
             nu0: ArrayLike | None = None) -> RunResult:

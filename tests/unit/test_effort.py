@@ -148,3 +148,121 @@ def test_axis_authority_is_supply_limited() -> None:
         params.thrusters, supply_current_limit=1e6))
     free = axis_authority(roomy)
     assert np.all(free >= auth) and free[3] == pytest.approx(12.0, rel=0.05)  # K, spec
+
+
+# --- the supply-current limit as saturation (issue 11, item 3) -----------------------------
+
+def _control_step(voltage: float = 16.0):  # a ControlStep and its controller
+    from rovpilot.control import make_controller
+    from rovpilot.pilot import ControlStep
+    from rovpilot.sim.reference import ConstantPose
+    from rovpilot.vehicle import VehicleModel, load_vehicle
+    from rovpilot.vehicle.allocation import Allocator
+
+    params = load_vehicle("paper-rov")
+    ctrl = make_controller("mdsmac", VehicleModel(params))
+    step = ControlStep(ctrl, ConstantPose(), allocator=Allocator.from_params(params),
+                       params=params, voltage=voltage,
+                       allocator_at=lambda v: Allocator.from_params(params, v))
+    return step, ctrl
+
+
+def test_supply_limit_at_the_present_voltage_flags_and_freezes() -> None:
+    """The same thrust draws more current at 12 V than at 16 V: a limit between the two
+    holds the thrusts back (every thruster flagged, controller frozen) only at 12 V."""
+    from rovpilot.typedefs import StateEstimate
+    from rovpilot.vehicle import t200
+
+    step, ctrl = _control_step()
+    est = StateEstimate(eta=np.array([-0.01, 0.01, -0.01, 0.0, 0.0, 0.0]))  # 1 cm off
+    out16 = step(0.0, est)
+    assert out16.thrust is not None and out16.supply_scale == 1.0
+    i16 = float(np.sum(t200.current_from_thrust(out16.thrust, 16.0)))
+    i12 = float(np.sum(t200.current_from_thrust(out16.thrust, 12.0)))
+    assert i12 > i16 > 1.0
+    step.supply_limit_a = 0.5 * (i12 + i16)
+    ctrl.reset()
+    again = step(0.0, est)
+    assert again.supply_scale == 1.0 and not again.saturated and not ctrl._frozen
+    step.voltage = 12.0  # battery sag: the allocator is rebuilt for 12 V thrust limits
+    assert step.reallocations == 1
+    ctrl.reset()
+    low = step(0.0, est)
+    assert low.supply_scale < 1.0 and low.flags is not None and low.flags.all()
+    assert ctrl._frozen  # adaptation holds while the supply limits
+    assert low.thrust is not None and low.pwm is not None
+    assert float(np.sum(t200.current_from_thrust(low.thrust, 12.0))) == pytest.approx(
+        step.supply_limit_a, rel=1e-6)
+
+
+def test_closed_loop_reports_supply_limited_time_and_freezes_adaptation() -> None:
+    """A 1 m step with a 6 A supply: the supply limits most early periods; they count in
+    saturation and separately in supply_limited_time, and K1 does not adapt through them."""
+    import dataclasses as dc
+
+    from rovpilot.control import make_controller
+    from rovpilot.sim.closed_loop import ClosedLoop
+    from rovpilot.sim.reference import ConstantPose
+    from rovpilot.vehicle import VehicleModel, load_vehicle
+    from rovpilot.vehicle.allocation import Allocator
+    from rovpilot.vehicle.plant import Plant
+
+    params = load_vehicle("paper-rov")
+    params = dc.replace(params, thrusters=dc.replace(params.thrusters,
+                                                      supply_current_limit=6.0))
+    k1_seen: list[float] = []
+
+    def watch(rec: object, plant: object, ctrl: object) -> None:
+        if rec.saturated:  # type: ignore[attr-defined]
+            k1_seen.append(float(ctrl.state_row("K1")[0]))  # type: ignore[attr-defined]
+
+    ctrl = make_controller("mdsmac", VehicleModel(params))
+    loop = ClosedLoop(Plant(params, 0.005), ctrl, ConstantPose(),
+                      allocator=Allocator.from_params(params), control_period=0.02,
+                      callback=watch)
+    res = loop.run(6.0, eta0=np.array([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    s = res.summary()
+    assert not s["diverged"] and not s["capsized"]
+    assert 0.1 < s["supply_limited_time"] <= s["saturation_time"] <= 1.0
+    assert s["charge_Ah"] * 3600.0 <= 6.0 * 6.0 * 1.02  # never more than 6 A on average
+    assert len(k1_seen) > 10 and max(k1_seen) - min(k1_seen) < 1e-9
+
+
+def test_capsize_ends_the_run_as_failed() -> None:
+    """The paper's K*rand at K = 60 through thrusters: a mean 30 N m roll moment against
+    about 10 N m of supply-limited roll authority rolls paper-rov over; the run is failed
+    (diverged and capsized) instead of carrying on upside down."""
+    from rovpilot.sim.scenarios import run_case
+
+    out = run_case("vehicle-lat", "pid", 60.0, 5, duration=20.0)
+    assert out["capsized"] and out["diverged"] and out["duration"] < 20.0
+
+
+# --- per-vehicle gains -------------------------------------------------------------------
+
+def test_vehicle_scenarios_fly_their_vehicle_with_its_gains(monkeypatch: pytest.MonkeyPatch
+                                                            ) -> None:
+    import rovpilot.control as control
+    from rovpilot.control.gains import gains_for_vehicle, load_gains
+    from rovpilot.sim.scenarios import get_scenario, run_case
+
+    seen: list[tuple[str, object, float]] = []
+    real = control.make_controller
+
+    def spy(name: str, model: object, gains: object = None, **kw: float) -> object:
+        seen.append((name, gains, float(model.params.mass)))  # type: ignore[attr-defined]
+        return real(name, model, gains, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(control, "make_controller", spy)
+    for name, vehicle, mass in (("vehicle-lat", "paper-rov", 35.73),
+                                ("vehicle-helix-bluerov2", "bluerov2-heavy", 13.5)):
+        sc = get_scenario(name)
+        assert sc.vehicle == vehicle and not set(sc.seeds) & set(sc.tuning_seeds)
+        run_case(name, "mdsmac", 0.1, 1, duration=0.1)
+        assert seen[-1][1] == sc.default_gains and seen[-1][2] == pytest.approx(mass)
+    assert gains_for_vehicle("bluerov2-heavy") == "bluerov2-heavy"
+    assert gains_for_vehicle("paper-rov") is None  # default.toml is paper-rov's
+    # the bluerov2 gains are that vehicle's, not paper-rov's (13.5 kg against 35.7 kg)
+    blue = load_gains("mdsmac", get_scenario("vehicle-lat-bluerov2").default_gains)
+    paper = load_gains("mdsmac", get_scenario("vehicle-lat").default_gains)
+    assert np.all(blue["k1"][:3] < 0.5 * paper["k1"][:3])

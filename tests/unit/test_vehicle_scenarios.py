@@ -1,0 +1,27 @@
+"""The claim the README's controller table makes, on a reduced vehicle-scenario run (one
+held-out seed, the line-arc-turn mission, both presets): under a slowly varying
+disturbance at a quarter (paper-rov) or a tenth (bluerov2-heavy) of the supply-limited
+authority, MDSMAC tracks better than SMC and PID on every axis and chatters less than
+SMC. About 10 s."""
+
+from __future__ import annotations
+
+import pytest
+
+from rovpilot.sim.scenarios import run_case
+
+
+@pytest.mark.parametrize(("scenario", "level"), [("vehicle-lat", 0.25),
+                                                 ("vehicle-lat-bluerov2", 0.1)])
+def test_mdsmac_tracks_best_and_chatters_less_than_smc(scenario: str, level: float) -> None:
+    runs = {c: run_case(scenario, c, level, 101) for c in ("mdsmac", "smc", "pid")}
+    for name, r in runs.items():
+        assert not r["diverged"] and not r["capsized"], name
+        assert r["chatter_signal"] == "thrust" and 0.0 <= r["chatter_hf_share"] <= 1.0
+        assert r["energy_Wh"] > 0.0 and r["charge_Ah"] > 0.0
+    md = runs["mdsmac"]
+    for other in ("smc", "pid"):
+        for axis in range(3):
+            assert md["mse"][axis] < runs[other]["mse"][axis], (other, axis)
+    assert md["chatter_rms_N"] < runs["smc"]["chatter_rms_N"]
+    assert max(md["max_angle_error_deg"]) < max(runs["smc"]["max_angle_error_deg"])

@@ -266,3 +266,26 @@ def test_vehicle_scenarios_fly_their_vehicle_with_its_gains(monkeypatch: pytest.
     blue = load_gains("mdsmac", get_scenario("vehicle-lat-bluerov2").default_gains)
     paper = load_gains("mdsmac", get_scenario("vehicle-lat").default_gains)
     assert np.all(blue["k1"][:3] < 0.5 * paper["k1"][:3])
+
+
+def test_analyze_uses_the_same_chatter_figures() -> None:
+    """``rovpilot analyze``'s thruster activity reports ChatterMeter's figures of the
+    logged thrust commands, fed in batches: the same numbers as chatter_figures."""
+    from rovpilot.analysis.chatter import ThrusterActivity
+    from rovpilot.record.reader import TopicArrays
+
+    n, width = 1500, 8
+    t_ns = (np.arange(n) * 20_000_000).astype(np.int64)  # 50 Hz
+    thrust = 4.0 + np.random.default_rng(1).standard_normal((n, width))
+    pwm = np.round(1500.0 + 10.0 * thrust)
+    activity = ThrusterActivity("/thrusters/command", 0.0, float(t_ns[-1]) * 1e-9)
+    for lo in range(0, n, 400):  # several batches, as the reader delivers them
+        hi = min(lo + 400, n)
+        activity.add(TopicArrays("/thrusters/command", "rovpilot.Thrusters", t_ns[lo:hi],
+                                 t_ns[lo:hi], {"thrust": thrust[lo:hi], "pwm": pwm[lo:hi]}))
+    out = activity.result()
+    ref = chatter_figures(thrust, 0.02)
+    assert out is not None
+    assert out["chatter_rms_N"] == pytest.approx(ref.chatter_rms)
+    assert out["chatter_hf_share"] == pytest.approx(ref.hf_share)
+    assert out["rms_thrust_N"] == pytest.approx(ref.rms)

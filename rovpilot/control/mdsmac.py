@@ -9,6 +9,10 @@ Per DOF (elementwise gains, e = eta_d - eta in NED, angles wrapped):
     tau        = M v_r_dot + C(nu) v_r + D(nu) v_r + g(eta) + J^T [K1 s_f + K2 sat(s_f/phi)
                  + h - tau_d_hat]
 
+With ``boundary_follows_k2`` = 1 the boundary layer is phi K2 / k2: as K2 adapts, the
+switching term grows outside the layer while its slope inside it (the gain applied to small,
+noise-sized s) stays k2 / phi.
+
 s_f is s through a first-order low-pass of time constant ``s_filter`` (0: s_f = s): the
 feedback and every adaptation law see s_f, so sensor noise in e_dot reaches the thrusters
 (and the adaptive gains) attenuated above 1 / (2 pi s_filter) Hz.
@@ -59,13 +63,14 @@ GAIN_NAMES: tuple[str, ...] = (
     "t_alpha",  # blend filter time constant (s, >= 0.5)
     "alpha1_init",  # initial alpha1 in [0, 1]
     "s_filter",  # time constant of the low-pass on s (s; 0: none)
+    "boundary_follows_k2",  # 1: boundary layer phi K2 / k2 (slope inside it fixed); 0: phi
 )
 STATE_NAMES: tuple[str, ...] = ("lambda_d", "K1", "K2", "h", "tau_d_hat", "alpha1", "s_f")
 DIAG_NAMES: tuple[str, ...] = ("s", "lambda_eff", "e")
 
 (G_L1, G_L2, G_K1, G_K2, G_PHI, G_GAM1, G_GAM2, G_ZETA, G_SIGL, G_LDMAX, G_K1MAX, G_K2MAX,
  G_SIG1, G_SIG2, G_DZ, G_DZE, G_HA, G_HB, G_HMAX, G_EPS, G_SIGD, G_DZD, G_TMAX, G_E0,
- G_TAU0, G_TA, G_A1I, G_SF) = range(len(GAIN_NAMES))
+ G_TAU0, G_TA, G_A1I, G_SF, G_PHIK) = range(len(GAIN_NAMES))
 S_LD, S_K1, S_K2, S_H, S_TD, S_A1, S_SF, S_S, S_LEFF, S_E = range(10)
 
 
@@ -110,7 +115,10 @@ def mdsmac_step(P: FloatArray, G: FloatArray, S: FloatArray, eta: FloatArray, nu
         lam_dot = a1_dot * (lam1 + ld - lam2) + a1 * ld_dot
         eta_r_dot[i] = eta_d_dot[i] + lam * ei
         a_r[i] = eta_d_ddot[i] + lam * edot + lam_dot * ei
-        sat_s = sat(s / G[G_PHI, i])
+        phi = G[G_PHI, i]
+        if G[G_PHIK, i] > 0.0 and G[G_K2, i] > 0.0:
+            phi *= k2 / G[G_K2, i]  # the layer widens as K2 grows: slope K2/phi stays k2/phi
+        sat_s = sat(s / phi)
         ned[i] = k1 * s + k2 * sat_s + h - td
         gam1, gam2 = G[G_GAM1, i], G[G_GAM2, i]
         rates[0, i] = ld_dot

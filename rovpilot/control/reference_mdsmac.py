@@ -80,7 +80,9 @@ class ReferenceMDSMAC:
         a_r = reference.eta_ddot + lam * edot + lam_dot * e
         v_r = Jinv @ eta_r_dot
         v_r_dot = Jinv @ (a_r - Jdot @ v_r)
-        sat_s = np.clip(s / g["boundary"], -1.0, 1.0)
+        phi = g["boundary"] * np.where((g["boundary_follows_k2"] > 0.0) & (g["k2"] > 0.0),
+                                       st["K2"] / np.where(g["k2"] > 0.0, g["k2"], 1.0), 1.0)
+        sat_s = np.clip(s / phi, -1.0, 1.0)
         ned = st["K1"] * s + st["K2"] * sat_s + st["h"] - st["tau_d_hat"]
         tau = (m.M @ v_r_dot + m.coriolis(nu) @ v_r + m.damping(nu) @ v_r
                + m.restoring(eta) + J.T @ ned)

@@ -27,7 +27,8 @@ def model() -> VehicleModel:
 @pytest.mark.parametrize("preset", ["default", "paper", "paper-longrun", "s-filtered"])
 def test_fast_mdsmac_matches_numpy_reference(model: VehicleModel, preset: str) -> None:
     if preset == "s-filtered":  # the low-pass on s, with the frozen / restart cases below
-        over = {"s_filter": [0.05, 0.02, 0.1, 0.0, 0.03, 0.05]}
+        over = {"s_filter": [0.05, 0.02, 0.1, 0.0, 0.03, 0.05],
+                "boundary_follows_k2": [1, 0, 1, 1, 1, 0], "gamma2": 500.0}
         gains = load_gains("mdsmac", "default", overrides=over)
         fast = make_controller("mdsmac", model, over)
     else:

@@ -12,7 +12,9 @@ Method:
    largest feasible multiple s tau, s in [0, 1), by solving the small linear programme
    max s subject to -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex enumeration in
    n - 5 unknowns).
-The thrusters at a limit are flagged; the controller uses that for anti-windup.
+The thrusters at a limit are flagged; the controller uses that for anti-windup. The
+supply-current limit comes right after, in ``rovpilot.pilot.step.ControlStep``, at the
+present supply voltage: when it scales the thrusts down, every thruster is flagged too.
 """
 
 from __future__ import annotations

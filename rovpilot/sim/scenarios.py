@@ -31,6 +31,7 @@ step); a 600 s check with these gains gives the same max errors (within 5 %) at 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
@@ -230,12 +231,18 @@ def load_scenario_mission(scenario: Scenario) -> Any:
 def fly_case(scenario: Scenario, controller: str, K: float, seed: int, gains: Any = None,
              duration: float | None = None) -> dict[str, Any]:
     """One case of a vehicle scenario through ``fly_mission`` (no log): its summary,
-    failed (diverged) on a wall collision, with ``collision`` naming it."""
+    failed (diverged) on a wall collision, with ``collision`` naming it. ``gains``: a
+    preset name or file, or a mapping of gains overriding the scenario's own preset
+    (``default_gains``: the vehicle's)."""
     from rovpilot.sim.mission_run import FlightOptions, fly_mission
     from rovpilot.vehicle.disturbance import PerturbationConfig
     from rovpilot.vehicle.loader import load_preset
 
     params = load_preset(scenario.vehicle)
+    if isinstance(gains, Mapping):  # overrides of the scenario's preset, not of `default`
+        from rovpilot.control.gains import load_gains
+
+        gains = load_gains(controller, scenario.default_gains, overrides=gains)
     options = FlightOptions(
         controller=controller, gains=gains, vehicle=scenario.vehicle, seed=seed,
         control_rate=1.0 / scenario.control_period, plant_rate=1.0 / scenario.plant_dt,

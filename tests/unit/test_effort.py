@@ -289,3 +289,29 @@ def test_analyze_uses_the_same_chatter_figures() -> None:
     assert out["chatter_rms_N"] == pytest.approx(ref.chatter_rms)
     assert out["chatter_hf_share"] == pytest.approx(ref.hf_share)
     assert out["rms_thrust_N"] == pytest.approx(ref.rms)
+
+
+def test_gain_overrides_apply_over_the_scenario_preset(monkeypatch: pytest.MonkeyPatch
+                                                       ) -> None:
+    """What the tuner passes (a mapping of some gains) overrides the vehicle scenario's own
+    preset, not paper-rov's default: the rest stay bluerov2-heavy's."""
+    import rovpilot.control as control
+    from rovpilot.control.gains import load_gains
+    from rovpilot.sim.scenarios import get_scenario, run_case
+
+    seen: list[object] = []
+    real = control.make_controller
+
+    def spy(name: str, model: object, gains: object = None, **kw: float) -> object:
+        seen.append(gains)
+        return real(name, model, gains, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(control, "make_controller", spy)
+    sc = get_scenario("vehicle-lat-bluerov2")
+    run_case(sc.name, "mdsmac", 0.1, 1, {"lambda1": 3.0}, duration=0.1)
+    used = seen[-1]
+    assert isinstance(used, dict)
+    preset = load_gains("mdsmac", sc.default_gains)
+    np.testing.assert_allclose(used["lambda1"], 3.0)
+    for key in ("k1", "eps", "boundary_follows_k2", "lambda2"):
+        np.testing.assert_allclose(used[key], preset[key], err_msg=key)

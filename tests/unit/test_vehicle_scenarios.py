@@ -25,3 +25,14 @@ def test_mdsmac_tracks_best_and_chatters_less_than_smc(scenario: str, level: flo
             assert md["mse"][axis] < runs[other]["mse"][axis], (other, axis)
     assert md["chatter_rms_N"] < runs["smc"]["chatter_rms_N"]
     assert max(md["max_angle_error_deg"]) < max(runs["smc"]["max_angle_error_deg"])
+
+
+@pytest.mark.parametrize("name", ["helix", "line_arc_turn"])
+def test_scenario_missions_are_the_mission_files(name: str) -> None:
+    """The package copies the vehicle scenarios fly are mission_files/ as users see them."""
+    from importlib import resources
+    from pathlib import Path
+
+    shipped = (resources.files("rovpilot.sim") / "missions" / f"{name}.toml").read_text()
+    user = Path(__file__).resolve().parents[2] / "mission_files" / f"{name}.toml"
+    assert shipped == user.read_text()

@@ -40,7 +40,8 @@ class ReferenceMDSMAC:
         g = self.g
         z = np.zeros(6)
         self.state = {"lambda_d": z.copy(), "K1": g["k1"].copy(), "K2": g["k2"].copy(),
-                      "h": z.copy(), "tau_d_hat": z.copy(), "alpha1": g["alpha1_init"].copy()}
+                      "h": z.copy(), "tau_d_hat": z.copy(), "alpha1": g["alpha1_init"].copy(),
+                      "s_f": z.copy()}
         self.t_prev: float | None = None
         self.frozen = False
 
@@ -60,7 +61,13 @@ class ReferenceMDSMAC:
         edot = reference.eta_dot - J @ nu
         a1, ld = st["alpha1"], st["lambda_d"]
         lam = a1 * (g["lambda1"] + ld) + (1.0 - a1) * g["lambda2"]
-        s = lam * e + edot
+        s_raw = lam * e + edot
+        t_f = g["s_filter"]  # low-pass of s, backward Euler; s itself at a restart
+        if dt > 0.0:
+            s = np.where(t_f > 0.0, st["s_f"] + dt / (t_f + dt) * (s_raw - st["s_f"]), s_raw)
+        else:
+            s = s_raw
+        st["s_f"] = s
         chi = np.maximum(np.abs(e) / g["e0"], np.abs(st["tau_d_hat"]) / g["tau0"])
         a1_dot = (chi**2 / (1.0 + chi**2) - a1) / g["t_alpha"]
         free = 0.0 if self.frozen else 1.0
@@ -73,7 +80,9 @@ class ReferenceMDSMAC:
         a_r = reference.eta_ddot + lam * edot + lam_dot * e
         v_r = Jinv @ eta_r_dot
         v_r_dot = Jinv @ (a_r - Jdot @ v_r)
-        sat_s = np.clip(s / g["boundary"], -1.0, 1.0)
+        phi = g["boundary"] * np.where((g["boundary_follows_k2"] > 0.0) & (g["k2"] > 0.0),
+                                       st["K2"] / np.where(g["k2"] > 0.0, g["k2"], 1.0), 1.0)
+        sat_s = np.clip(s / phi, -1.0, 1.0)
         ned = st["K1"] * s + st["K2"] * sat_s + st["h"] - st["tau_d_hat"]
         tau = (m.M @ v_r_dot + m.coriolis(nu) @ v_r + m.damping(nu) @ v_r
                + m.restoring(eta) + J.T @ ned)

@@ -1,6 +1,7 @@
 """``rovpilot compare SCENARIO``: run a named scenario (docs/experiments.md S1, S5) for every
-controller, K and held-out seed in parallel worker processes; print the tables beside the
-paper's Table 2 and the bar (or one JSON object with ``--json``)."""
+controller, K and held-out seed on worker processes or a Dask cluster
+(``rovpilot.sim.executor``); print the tables beside the paper's Table 2 and the bar (or
+one JSON object with ``--json``)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ import argparse
 import json
 import sys
 import time
-from typing import Any
 
-from rovpilot.cli.common import nonnegative_float, nonnegative_int, positive_float, positive_int
+from rovpilot.cli.common import nonnegative_float, nonnegative_int, positive_float
+from rovpilot.cli.engine import add_engine_arguments, engine_text, run_on_engine
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -24,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("scenario", help="scenario name")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--markdown", action="store_true", help="print markdown tables")
-    p.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
+    add_engine_arguments(p)
     p.add_argument("--gains", default=None,
                    help="gain preset name or TOML file (default: the scenario's, e.g. "
                         "tuned for paper-table2)")
@@ -40,36 +41,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def _run_job(job: tuple[Any, ...]) -> dict[str, Any]:
-    from rovpilot.sim.scenarios import run_case
-
-    return run_case(*job)
-
-
-def run_jobs(jobs: list[tuple[Any, ...]], workers: int, progress: bool,
-             desc: str) -> list[dict[str, Any]]:
-    """Run ``run_case`` jobs on ``workers`` processes (1: in this process), with tqdm."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(jobs), desc=desc, file=sys.stderr, disable=not progress)
-    results: list[dict[str, Any]] = []
-    try:
-        if workers <= 1:
-            for job in jobs:
-                results.append(_run_job(job))
-                bar.update(1)
-        else:
-            import multiprocessing as mp
-
-            with mp.get_context("fork").Pool(workers) as pool:
-                for res in pool.imap_unordered(_run_job, jobs):
-                    results.append(res)
-                    bar.update(1)
-    finally:
-        bar.close()
-    return results
-
-
 def _scenario_gains(name: str) -> str:
     from rovpilot.control.gains import list_gain_presets
 
@@ -81,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     arguments)."""
     from rovpilot.control import CONTROLLER_NAMES
     from rovpilot.sim import report
+    from rovpilot.sim.executor import run_case_job
     from rovpilot.sim.scenarios import aggregate, get_scenario
 
     try:
@@ -100,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     jobs = [(scenario.name, c, K, s, gains, args.duration)
             for c in controllers for K in Ks for s in seeds]
     start = time.perf_counter()
-    cases = run_jobs(jobs, max(1, args.workers), not args.no_progress, scenario.name)
+    cases = run_on_engine(args, run_case_job, jobs, scenario.name)
     wall = time.perf_counter() - start
     order = {c: i for i, c in enumerate(controllers)}
     results = sorted(aggregate(cases), key=lambda r: (r["K"], order[r["controller"]]))
@@ -134,5 +106,5 @@ def run(args: argparse.Namespace) -> int:
                     print(f"  {'':10s} max {', '.join(f'{v:.4g}' for v in ext['max'])}")
         if checks:
             print(report.bar_text(checks))
-        print(f"wall time {wall:.1f} s on {max(1, args.workers)} worker(s)")
+        print(f"wall time {wall:.1f} s on {engine_text(args)}")
     return 1 if (args.strict and missed) else 0

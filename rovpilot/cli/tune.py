@@ -1,7 +1,10 @@
 """``rovpilot tune``: give every controller the same search budget on the tuning seeds
-of a scenario (``rovpilot.sim.tuning``) and write the best gains as a preset: to ``--output``
-or to the user's config directory (``$XDG_CONFIG_HOME/rovpilot/gains/tuned.toml``), never
-into the installed package, whose presets are read-only."""
+of a scenario (``rovpilot.sim.tuning``), score the start and the best gains on the held-out
+seeds, and write the best gains as a preset: to ``--output`` or to the user's config
+directory (``$XDG_CONFIG_HOME/rovpilot/gains/tuned.toml``, ``<vehicle>.toml`` for a scenario
+on another vehicle than paper-rov), never into the installed package, whose presets are
+read-only. The generations of every controller go to the executor together
+(``--workers``, ``--scheduler``)."""
 
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ from rovpilot.cli.common import (
     positive_float,
     positive_int,
 )
+from rovpilot.cli.engine import add_engine_arguments, open_engine
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -32,8 +36,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                    help="evaluations per controller (default 120)")
     p.add_argument("--batch", type=positive_int, default=4,
                    help="candidates per generation (default 4)")
-    p.add_argument("--workers", type=positive_int, default=2,
-                   help="worker processes (default 2)")
+    add_engine_arguments(p)
+    p.add_argument("--start", default=None, metavar="PRESET",
+                   help="gain preset (name or TOML file) the search starts from, or 'derived' "
+                        "(the rule for a new vehicle, derive_gains); default: the scenario's "
+                        "start, else the vehicle's shipped preset, else 'derived'")
     p.add_argument("--seed", type=nonnegative_int, default=0,
                    help="random seed of the search (default 0)")
     p.add_argument("--duration", type=positive_float, default=None,
@@ -48,12 +55,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def _evaluate(job: tuple[Any, ...]) -> tuple[float, list[dict[str, Any]]]:
-    from rovpilot.sim.tuning import evaluate
-
-    return evaluate(job)
-
-
 def config_dir() -> Path:
     """The user's rovpilot gain folder: ``$XDG_CONFIG_HOME/rovpilot/gains`` (default
     ``~/.config``)."""
@@ -63,9 +64,10 @@ def config_dir() -> Path:
     return Path(base) / "rovpilot" / "gains"
 
 
-def default_output() -> Path:
-    """Where ``tune`` writes without ``--output``: ``tuned.toml`` in ``config_dir()``."""
-    return config_dir() / "tuned.toml"
+def default_output(name: str = "tuned") -> Path:
+    """Where ``tune`` writes without ``--output``: ``NAME.toml`` in ``config_dir()``
+    (``tuned``, or the vehicle's name for a scenario on another vehicle than paper-rov)."""
+    return config_dir() / f"{name}.toml"
 
 
 def package_dir() -> Path:
@@ -91,7 +93,7 @@ def check_target(path: Path, force: bool) -> Path:
             if is_source_checkout() else ""
         raise UserError(f"--output {path}: inside the installed rovpilot package; its "
                         f"presets are read-only - write elsewhere and pass --gains FILE{hint}")
-    if path == default_output():
+    if path.parent == config_dir():
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -102,16 +104,45 @@ def check_target(path: Path, force: bool) -> Path:
     return path
 
 
-def run(args: argparse.Namespace) -> int:
-    """Tune, write the preset, print a summary; 0 on success, 2 on bad arguments."""
-    import multiprocessing as mp
+def tuning_start(scenario: Any, given: str | None) -> tuple[str, Any]:
+    """(label, start) of the search: ``given`` ('derived' or a preset), else the scenario's
+    ``tuning_start`` when it is not ``default``, else the vehicle's shipped preset
+    (``gains_for_vehicle``; ``default`` for paper-rov), else the derived gains."""
+    from rovpilot.control.gains import REFERENCE_VEHICLE, derive_gains, gains_for_vehicle
+    from rovpilot.vehicle.loader import load_vehicle
 
+    choice = given or (scenario.tuning_start if scenario.tuning_start != "default" else None)
+    if choice is None:
+        choice = gains_for_vehicle(scenario.vehicle) or (
+            "default" if scenario.vehicle == REFERENCE_VEHICLE else "derived")
+    if choice == "derived":
+        return "derived", derive_gains(load_vehicle(scenario.vehicle))
+    return choice, choice
+
+
+def command_line(args: argparse.Namespace, scenario: str) -> str:
+    """The ``rovpilot tune`` command that reproduces this search (engine options left out:
+    they do not change the result)."""
+    parts = ["rovpilot tune", f"--scenario {scenario}", f"--budget {args.budget}",
+             f"--batch {args.batch}", f"--seed {args.seed}"]
+    if args.controllers:
+        parts.append("--controllers " + " ".join(args.controllers))
+    if args.duration is not None:
+        parts.append(f"--duration {args.duration:g}")
+    if args.start:
+        parts.append(f"--start {args.start}")
+    return " ".join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Tune, score on held-out seeds, write the preset, print a summary; 0 on success, 2 on
+    bad arguments."""
     import numpy as np
     import tomli_w
     from tqdm import tqdm
 
     from rovpilot.control import CONTROLLER_NAMES
-    from rovpilot.control.gains import gains_to_toml_table
+    from rovpilot.control.gains import REFERENCE_VEHICLE, GainConfigError, gains_to_toml_table
     from rovpilot.sim import tuning
     from rovpilot.sim.scenarios import get_scenario
 
@@ -125,55 +156,75 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise UserError(f"unknown controllers {', '.join(unknown)}; known: "
                         f"{', '.join(CONTROLLER_NAMES)}")
-    out_path = check_target(args.output or default_output(), args.force)
-    total = args.budget * len(controllers)
-    bar = tqdm(total=total, desc="tune", file=sys.stderr, disable=args.no_progress)
-    start = time.perf_counter()
-    results = []
-    with mp.get_context("fork").Pool(max(1, args.workers)) as pool:
+    name = "tuned" if scenario.vehicle == REFERENCE_VEHICLE else scenario.vehicle
+    out_path = check_target(args.output or default_output(name), args.force)
+    label, start_at = tuning_start(scenario, args.start)
+    try:
+        searches = [tuning.Search(c, args.budget, scenario=scenario.name,
+                                  K_values=scenario.K_values, seeds=scenario.tuning_seeds,
+                                  batch=args.batch, rng_seed=args.seed,
+                                  duration=args.duration, start=start_at)
+                    for c in controllers]
+    except GainConfigError as exc:
+        raise UserError(f"--start {label}: {exc}") from None
+    held_out = tuple(scenario.seeds)
+    total = (args.budget + 2) * len(controllers)
+    begin = time.perf_counter()
+    with open_engine(args) as ex, tqdm(total=total, desc="tune", file=sys.stderr,
+                                       disable=args.no_progress) as bar:
         def run_batch(jobs: list[Any]) -> list[tuple[float, list[dict[str, Any]]]]:
-            return pool.map(_evaluate, jobs, chunksize=1)
+            return ex.map(tuning.evaluate, jobs, on_done=bar.update)
 
-        for name in controllers:
-            bar.set_postfix_str(name)
-            res = tuning.search(name, args.budget, run_batch, scenario=scenario.name,
-                                K_values=scenario.K_values, seeds=scenario.tuning_seeds,
-                                batch=args.batch, rng_seed=args.seed, duration=args.duration,
-                                start=scenario.tuning_start,
-                                on_evaluation=bar.update)
-            results.append(res)
-    bar.close()
-    wall = time.perf_counter() - start
+        results = tuning.search_all(searches, run_batch)
+        checks = run_batch([job for s, r in zip(searches, results, strict=True)
+                            for job in (s.job(np.zeros_like(s.best_theta), held_out),
+                                        s.job(np.asarray(r.best_theta), held_out))])
+    wall = time.perf_counter() - begin
+    held = {r.controller: (checks[2 * i][0], checks[2 * i + 1][0])
+            for i, r in enumerate(results)}
+    limits = tuning.Limits.for_vehicle(scenario.vehicle)
+    command = command_line(args, scenario.name)
     doc: dict[str, Any] = {
         "format": 1,
         "name": out_path.stem,
-        "description": (f"Gains from `rovpilot tune --scenario {scenario.name} --budget "
-                        f"{args.budget} --seed {args.seed}`: same search for every "
-                        "controller, tuning seeds "
-                        + " ".join(map(str, scenario.tuning_seeds))),
-        "extends": scenario.tuning_start,
+        "description": (f"Gains from `{command}`: same search for every controller, tuning "
+                        "seeds " + " ".join(map(str, scenario.tuning_seeds)) + ", held-out "
+                        "seeds " + " ".join(map(str, held_out))),
+        "extends": "default",
         "tuning": {
-            "scenario": scenario.name, "budget": args.budget, "batch": args.batch,
+            "command": command, "scenario": scenario.name, "vehicle": scenario.vehicle,
+            "start": label, "budget": args.budget, "batch": args.batch,
             "search_seed": args.seed, "tuning_seeds": list(scenario.tuning_seeds),
-            "K": list(scenario.K_values), "objective": tuning.__doc__.split("Objective")[1]
-            .split("\n\n")[0].strip().replace("\n", " ") if tuning.__doc__ else "",
+            "held_out_seeds": list(held_out), "K": list(scenario.K_values),
+            "objective": " ".join(tuning.__doc__.split("Objective")[1].split("\n\n")[0]
+                                  .split()) if tuning.__doc__ else "",
+            "bounds": {**limits.bounds(), "saturation_share": tuning.SAT_MAX_SHARE,
+                       "supply_limited_share": tuning.SAT_MAX_SHARE},
+            "weights": {"energy": tuning.W_ENERGY, "chatter": tuning.W_CHATTER,
+                        "penalty": tuning.PENALTY},
             "scores": {r.controller: {"start": r.start_score, "best": r.best_score,
+                                      "held_out_start": held[r.controller][0],
+                                      "held_out_best": held[r.controller][1],
                                       "evaluations": r.evaluations} for r in results},
         },
     }
-    for r in results:
+    for r in results:  # complete tables: the preset is exactly what was evaluated
         doc[r.controller] = gains_to_toml_table(
             {k: np.asarray(v) for k, v in r.best_gains.items()})
-    header = ("# Written by `rovpilot tune` - regenerate, do not edit by hand.\n"
-              f"# Multipliers searched in log space on {scenario.tuning_start}.toml; "
-              "see rovpilot/sim/tuning.py.\n")
+    header = (f"# Written by `{command}` - regenerate, do not edit by hand.\n"
+              f"# Multipliers searched in log space on the {label} gains; complete tables, "
+              "objective and scores below; see rovpilot/sim/tuning.py.\n")
     if out_path.exists():
         backup = out_path.with_suffix(out_path.suffix + ".bak")
         out_path.replace(backup)
         print(f"kept the previous {out_path.name} as {backup}", file=sys.stderr)
     out_path.write_text(header + tomli_w.dumps(doc), encoding="utf-8")
+    print(f"objective (lower is better) on tuning seeds "
+          f"{' '.join(map(str, scenario.tuning_seeds))} and held-out seeds "
+          f"{' '.join(map(str, held_out))}; start: {label}")
     for r in results:
-        print(f"{r.controller:7s} {r.evaluations:4d} evaluations  objective "
-              f"{r.start_score:8.3f} -> {r.best_score:8.3f}")
+        h0, h1 = held[r.controller]
+        print(f"{r.controller:7s} {r.evaluations:4d} evaluations  tuning {r.start_score:9.3f} "
+              f"-> {r.best_score:9.3f}   held-out {h0:9.3f} -> {h1:9.3f}")
     print(f"wrote {out_path} in {wall:.0f} s; use it with --gains {out_path}")
     return 0

@@ -4,6 +4,13 @@ pitch, yaw]. A preset may name another in ``extends``; ``default`` holds every g
 every controller, so the others give only what they change.
 
 Errors are ``GainConfigError`` naming the file, the dotted field and the reason.
+
+Gains for a vehicle (docs/control.md "Gains for a vehicle"): ``gains_for_vehicle`` picks
+the shipped preset named after the vehicle preset (``bluerov2-heavy.toml``); a vehicle
+without one gets ``default`` (paper-rov's). ``derive_gains`` is the rule for a new
+vehicle: ``default``'s gains rescaled from paper-rov to the new vehicle's diagonal M (rigid
+plus added mass), its thrust authority per DOF and its thruster lag; ``rovpilot tune``
+starts from it for a vehicle without a shipped preset.
 """
 
 from __future__ import annotations
@@ -19,10 +26,34 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rovpilot.exceptions import ConfigError
-from rovpilot.vehicle.params import FloatArray
+from rovpilot.vehicle.params import FloatArray, VehicleParams
 
 FORMAT_VERSION = 1
 _TOP_KEYS = {"format", "name", "description", "extends", "notes", "tuning"}
+
+#: Vehicle the ``default`` preset was made for (its rule: sliding-loop poles at 8 rad/s).
+REFERENCE_VEHICLE = "paper-rov"
+#: Loop bandwidth of ``default`` (rad/s), and the lag rule that gives it: omega <= 0.4 / T
+#: for a first-order thruster lag T (0.4 / 0.05 s = 8 rad/s).
+REFERENCE_OMEGA = 8.0
+LAG_BANDWIDTH = 0.4
+#: Error (m, rad) the loop must answer without more than ``AUTHORITY_SHARE`` of the thrust
+#: authority from its stiffness term: omega^2 m e_max <= share x authority.
+E_MAX: tuple[float, ...] = (0.05, 0.05, 0.05, 0.05, 0.05, 0.05)
+AUTHORITY_SHARE = 0.5
+#: How each gain scales (derive_gains): with m omega (a force per unit velocity error),
+#: m omega^2, omega, omega^2, the authority, or not at all (dimensionless, or an
+#: acceleration the inverse dynamics already multiplies by M).
+_SCALING: dict[str, dict[str, str]] = {
+    "mdsmac": {"k1": "m_omega", "k2": "m_omega", "k1_max": "m_omega", "k2_max": "m_omega",
+               "h_beta": "m_omega", "eps": "m_omega2", "lambda1": "omega",
+               "lambda2": "omega", "lambda_d_max": "omega", "tau_max": "authority",
+               "h_max": "authority", "tau0": "authority"},
+    "smc": {"k": "m_omega", "k_sw": "m_omega", "lambda": "omega"},
+    "pid": {"omega_n": "omega", "i_max": "authority"},
+    "ntsmc": {"k_s": "omega2"},
+    "atsmc": {"k_s": "omega2", "k_bar": "omega2"},
+}
 
 
 class GainConfigError(ConfigError):
@@ -52,6 +83,59 @@ def gains_for_vehicle(vehicle: str) -> str | None:
     """The gain preset made for vehicle preset ``vehicle`` (same name), or None: the
     default gains (which are paper-rov's)."""
     return vehicle if vehicle in list_gain_presets() else None
+
+
+def thrust_authority(params: VehicleParams) -> FloatArray:
+    """Largest |tau_i| (N, N m) the thrusters give along each DOF alone, the smaller of the
+    two signs, through the vehicle's allocator at nominal voltage (T200 limits)."""
+    from rovpilot.vehicle.allocation import Allocator
+
+    alloc = Allocator.from_params(params)
+    out = np.empty(6)
+    for i in range(6):
+        reach = []
+        for sign in (1.0, -1.0):
+            tau = np.zeros(6)
+            tau[i] = sign * 1e6  # far beyond any thruster: the allocator scales it down
+            reach.append(abs(float(alloc.allocate(tau).tau_achieved[i])))
+        out[i] = min(reach)
+    return out
+
+
+def loop_bandwidth(params: VehicleParams) -> FloatArray:
+    """Per-DOF loop bandwidth (rad/s) of the rule for a new vehicle:
+    omega_i = min(LAG_BANDWIDTH / T_lag, sqrt(AUTHORITY_SHARE A_i / (m_i e_max,i))), m = diag M
+    (rigid + added), A = ``thrust_authority``, T_lag the thrusters' time constant."""
+    from rovpilot.vehicle.model import VehicleModel
+
+    m = np.diag(VehicleModel(params).M)
+    lag = LAG_BANDWIDTH / max(params.thrusters.time_constant, 1e-9)
+    auth = np.sqrt(AUTHORITY_SHARE * thrust_authority(params) / (m * np.asarray(E_MAX)))
+    return np.minimum(lag, auth)
+
+
+def derive_gains(params: VehicleParams) -> dict[str, dict[str, FloatArray]]:
+    """Complete gains of every controller for vehicle ``params`` by the documented rule:
+    ``default`` (made for paper-rov at ``REFERENCE_OMEGA``) with each gain scaled per DOF by
+    (m/m_ref)(omega/omega_ref), (m/m_ref)(omega/omega_ref)^2, omega/omega_ref,
+    (omega/omega_ref)^2 or A/A_ref as ``_SCALING`` says, omega from ``loop_bandwidth``,
+    m = diag M and A = ``thrust_authority`` of ``params`` and of paper-rov (ref)."""
+    from rovpilot.vehicle.loader import load_preset
+    from rovpilot.vehicle.model import VehicleModel
+
+    ref = load_preset(REFERENCE_VEHICLE)
+    mu = np.diag(VehicleModel(params).M) / np.diag(VehicleModel(ref).M)
+    s = loop_bandwidth(params) / REFERENCE_OMEGA
+    alpha = thrust_authority(params) / thrust_authority(ref)
+    factor = {"m_omega": mu * s, "m_omega2": mu * s * s, "omega": s, "omega2": s * s,
+              "authority": alpha}
+    out: dict[str, dict[str, FloatArray]] = {}
+    for controller, names in controller_gain_names().items():
+        gains = load_gains(controller, "default")
+        rules = _SCALING.get(controller, {})
+        out[controller] = {g: gains[g] * factor[rules[g]] if g in rules else gains[g]
+                           for g in names}
+    return out
 
 
 def _read(preset: str | Path) -> tuple[dict[str, Any], str]:

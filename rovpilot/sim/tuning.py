@@ -13,12 +13,24 @@ start at the defaults, each generation draws ``batch`` candidates around the bes
 generation that improved and shrinks by 0.8 otherwise. Same budget, batch and random
 seed for every controller.
 
-Objective (lower is better), mean over K values and tuning seeds of
-    log10(sum_xyz MSE) + log10(sum_xyz MAE) + log10(max angle error, deg),
-with +inf for a diverged run or one whose RMS demanded force exceeds ``MAX_RMS_FORCE``
-or moment ``MAX_RMS_MOMENT`` in any case: 200 N is about what the paper-rov thrusters
-deliver in surge, and about twice what cancelling the K = 100 disturbance takes (its RMS
-is K / sqrt(3) per DOF), so no controller wins by chattering with unbounded effort.
+Objective (lower is better), with thrust limits from the scenario's vehicle preset
+(``Limits.for_vehicle``: T200 forward / reverse thrust at the nominal voltage, f_max the
+larger, f_ref the smaller): the mean over K values and tuning seeds of
+    log10(sum_xyz MSE) + log10(sum_xyz MAE) + log10(max angle error, deg)
+    + W_ENERGY log10(energy, Wh) + W_CHATTER chatter_rms / (CHATTER_MAX_SHARE f_ref)
+for a feasible candidate (energy and chattering terms only where the run reports them,
+i.e. with thruster actuation). Feasible means, in every case: the run neither diverged
+nor capsized; RMS demanded force <= MAX_RMS_FORCE and moment <= MAX_RMS_MOMENT (200 N,
+200 N m: what the paper-rov thrusters deliver in surge, twice what cancelling the
+K = 100 disturbance takes); and, with thrusters, peak thrust of any thruster <= f_max,
+time at a thrust limit (saturation_time) <= SAT_MAX_SHARE of the run and time supply
+limited <= SAT_MAX_SHARE, RMS thrust <= RMS_MAX_SHARE f_ref, chattering (RMS change of a
+thruster's thrust from one control period to the next) <= CHATTER_MAX_SHARE f_ref, and
+share of thrust power above 2 Hz <= HF_MAX_SHARE. An infeasible candidate scores
+PENALTY + the sum over cases and bounds of (value / bound - 1) for every bound it
+exceeds, so every feasible candidate beats every infeasible one and, among infeasible
+ones, the smaller excess wins (the search can climb out of an infeasible start); a
+diverged, capsized or non-finite run scores +inf.
 """
 
 from __future__ import annotations
@@ -33,6 +45,13 @@ import numpy as np
 SPAN_DECADES = 2.0
 MAX_RMS_FORCE = 200.0  # N
 MAX_RMS_MOMENT = 200.0  # N m
+SAT_MAX_SHARE = 0.05  # of the run at a thrust limit, or supply limited
+RMS_MAX_SHARE = 0.5  # RMS thrust per thruster, of f_ref
+CHATTER_MAX_SHARE = 0.05  # RMS period-to-period thrust change, of f_ref
+HF_MAX_SHARE = 0.5  # share of thrust power above 2 Hz
+W_ENERGY = 0.5  # weight of log10(energy, Wh)
+W_CHATTER = 1.0  # weight of chatter_rms / (CHATTER_MAX_SHARE f_ref), 0..1 when feasible
+PENALTY = 1000.0  # added to an infeasible candidate's summed excess
 GROUPS: tuple[tuple[int, ...], tuple[int, ...]] = ((0, 1, 2), (3, 4, 5))
 
 
@@ -75,42 +94,122 @@ def candidate_gains(controller: str, base: Mapping[str, np.ndarray],
     return out
 
 
-def objective(cases: Iterable[Mapping[str, Any]]) -> float:
-    """Tuning score of a set of run summaries (see the module docstring)."""
-    scores = []
+@dataclass(frozen=True)
+class Limits:
+    """Thrust limits of one vehicle (N per thruster): ``f_max`` the larger of the forward
+    and reverse T200 thrust at the nominal voltage (a peak above it is impossible),
+    ``f_ref`` the smaller (what each thruster gives either way)."""
+
+    f_max: float
+    f_ref: float
+
+    @classmethod
+    def for_vehicle(cls, vehicle: str) -> Limits:
+        """Limits of vehicle preset ``vehicle`` (``params.thrusters`` model and voltage)."""
+        from rovpilot.vehicle import t200
+        from rovpilot.vehicle.loader import load_vehicle
+
+        fwd, rev = t200.thrust_limits(load_vehicle(vehicle).thrusters.voltage)
+        return cls(max(fwd, rev), min(fwd, rev))
+
+    def bounds(self) -> dict[str, float]:
+        """The bounds the objective holds a case to, by summary key (for the preset)."""
+        return {"rms_force": MAX_RMS_FORCE, "rms_moment": MAX_RMS_MOMENT,
+                "peak_thrust_N": self.f_max, "rms_thrust_N": RMS_MAX_SHARE * self.f_ref,
+                "chatter_rms_N": CHATTER_MAX_SHARE * self.f_ref,
+                "chatter_hf_share": HF_MAX_SHARE}
+
+
+def excess(case: Mapping[str, Any], limits: Limits | None) -> float:
+    """Sum of (value / bound - 1) over the bounds ``case`` exceeds (0.0: feasible); the
+    thruster bounds apply when ``limits`` is given and the case reports the value."""
+    bounds = {"rms_force": MAX_RMS_FORCE, "rms_moment": MAX_RMS_MOMENT}
+    if limits is not None:
+        bounds = limits.bounds()
+        duration = float(case.get("duration") or 0.0)
+        if duration > 0.0:
+            bounds["saturation_time"] = SAT_MAX_SHARE * duration
+            bounds["supply_limited_time"] = SAT_MAX_SHARE * duration
+    total = 0.0
+    for key, bound in bounds.items():
+        value = case.get(key)
+        if value is not None and float(value) > bound * (1.0 + 1e-9):
+            total += float(value) / bound - 1.0
+    return total
+
+
+def case_score(case: Mapping[str, Any], limits: Limits | None) -> float:
+    """Tracking plus energy and chattering terms of one feasible case (module docstring);
+    +inf for a non-finite or zero error."""
+    mse, mae = sum(case["mse"]), sum(case["mae"])
+    ang = max(case["max_angle_error_deg"])
+    if not all(math.isfinite(v) and v > 0.0 for v in (mse, mae, ang)):
+        return math.inf
+    score = math.log10(mse) + math.log10(mae) + math.log10(ang)
+    energy = case.get("energy_Wh")
+    if energy is not None:
+        score += W_ENERGY * math.log10(max(float(energy), 1e-9))
+    chatter = case.get("chatter_rms_N")
+    if chatter is not None and limits is not None:
+        score += W_CHATTER * float(chatter) / (CHATTER_MAX_SHARE * limits.f_ref)
+    return score
+
+
+def objective(cases: Iterable[Mapping[str, Any]], limits: Limits | None = None) -> float:
+    """Tuning score of a set of run summaries (see the module docstring); ``limits``: the
+    vehicle's thrust limits (None: the force / moment bounds only)."""
+    scores, over = [], 0.0
     for c in cases:
-        if c["diverged"] or c["rms_force"] > MAX_RMS_FORCE or c["rms_moment"] > MAX_RMS_MOMENT:
+        if c.get("diverged") or c.get("capsized"):
             return math.inf
-        mse, mae = sum(c["mse"]), sum(c["mae"])
-        ang = max(c["max_angle_error_deg"])
-        if not all(math.isfinite(v) and v > 0.0 for v in (mse, mae, ang)):
-            return math.inf
-        scores.append(math.log10(mse) + math.log10(mae) + math.log10(ang))
-    return float(np.mean(scores)) if scores else math.inf
+        over += excess(c, limits)
+        scores.append(case_score(c, limits))
+    if not scores or not all(math.isfinite(v) for v in scores):
+        return math.inf
+    return PENALTY + over if over > 0.0 else float(np.mean(scores))
 
 
-def evaluate(job: tuple[str, str, dict[str, list[float]], tuple[float, ...], tuple[int, ...],
-                        float | None]) -> tuple[float, list[dict[str, Any]]]:
-    """Run one candidate on every (K, seed); returns (objective, summaries).
-    Top-level so worker processes can run it."""
-    from rovpilot.sim.scenarios import run_case
+Job = tuple[str, str, dict[str, list[float]], tuple[float, ...], tuple[int, ...],
+            float | None]
 
-    scenario, controller, overrides, K_values, seeds, duration = job
+
+def evaluate(job: Job) -> tuple[float, list[dict[str, Any]]]:
+    """Run one candidate - job (scenario, controller, complete gains, K values, seeds,
+    duration) - on every (K, seed); returns (objective, summaries). Top-level so worker
+    processes and Dask workers can run it; deterministic in the job."""
+    from rovpilot.sim.scenarios import get_scenario, run_case
+
+    scenario, controller, gains, K_values, seeds, duration = job
+    limits = Limits.for_vehicle(get_scenario(scenario).vehicle)
     cases = []
     for K in K_values:
         for seed in seeds:
             try:
-                cases.append(run_case(scenario, controller, K, seed, overrides, duration))
+                cases.append(run_case(scenario, controller, K, seed, gains, duration))
             except (ValueError, FloatingPointError):
                 return math.inf, cases
-            if cases[-1]["diverged"]:
+            if cases[-1]["diverged"] or cases[-1].get("capsized"):
                 return math.inf, cases
-    return objective(cases), cases
+    return objective(cases, limits), cases
+
+
+Start = str | Mapping[str, Mapping[str, Any]]
+
+
+def start_gains(controller: str, start: Start) -> dict[str, np.ndarray]:
+    """Complete gains of ``controller`` at the search's start: a preset name or TOML path,
+    or a mapping controller -> gains (e.g. ``derive_gains(params)``)."""
+    from rovpilot.control.gains import load_gains
+
+    if isinstance(start, str):
+        return load_gains(controller, start)
+    return load_gains(controller, "default", overrides=start[controller])
 
 
 @dataclass
 class SearchResult:
-    """Outcome of one controller's search."""
+    """Outcome of one controller's search: scores on the tuning seeds, the best multipliers
+    and the complete best gains."""
 
     controller: str
     evaluations: int
@@ -121,49 +220,114 @@ class SearchResult:
     history: list[float]
 
 
-def search(controller: str, budget: int, run_batch: Callable[[list[Any]], list[tuple[float,
-           list[dict[str, Any]]]]], *, scenario: str, K_values: tuple[float, ...],
-           seeds: tuple[int, ...], batch: int = 4, sigma0: float = 0.4, rng_seed: int = 0,
-           duration: float | None = None, start: str = "default",
-           on_evaluation: Callable[[int], None] | None = None) -> SearchResult:
-    """Tune ``controller`` with ``budget`` evaluations; ``run_batch`` maps a list of
-    ``evaluate`` jobs to their results (serially or on a process pool); ``start`` is the
-    gain preset the multipliers apply to."""
-    from rovpilot.control.gains import load_gains
+class Search:
+    """One controller's (1, lambda)-ES (module docstring) as ask / tell, so the tuner can
+    send the generations of every controller to the executor together: ``ask()`` gives
+    the next jobs for ``evaluate`` ([] when the budget is spent), ``tell(scores)`` their
+    objectives. The sequence of candidates depends only on the scores told."""
 
-    if budget < 1:
-        raise ValueError("tuning budget must be >= 1 evaluation")
-    base = load_gains(controller, start)
-    dim = dimension(controller)
-    rng = np.random.default_rng(rng_seed)
+    def __init__(self, controller: str, budget: int, *, scenario: str,
+                 K_values: tuple[float, ...], seeds: tuple[int, ...], batch: int = 4,
+                 sigma0: float = 0.4, rng_seed: int = 0, duration: float | None = None,
+                 start: Start = "default") -> None:
+        if budget < 1:
+            raise ValueError("tuning budget must be >= 1 evaluation")
+        self.controller, self.budget, self.batch = controller, budget, batch
+        self.scenario, self.K_values, self.seeds = scenario, tuple(K_values), tuple(seeds)
+        self.duration = duration
+        self.base = start_gains(controller, start)
+        self.rng = np.random.default_rng(rng_seed)
+        self.sigma = sigma0
+        self.used = 0
+        self.best = math.inf
+        self.start_score = math.inf
+        self.best_theta = np.zeros(dimension(controller))
+        self.history: list[float] = []
+        self._pending: list[np.ndarray] = []
 
-    def job(theta: np.ndarray) -> tuple[Any, ...]:
-        return (scenario, controller, candidate_gains(controller, base, theta), K_values,
-                seeds, duration)
+    def gains(self, theta: np.ndarray) -> dict[str, list[float]]:
+        """Complete gains at multipliers ``theta`` (the start's, tuned ones moved)."""
+        out = {k: [float(v) for v in np.asarray(a)] for k, a in self.base.items()}
+        out.update(candidate_gains(self.controller, self.base, theta))
+        return out
 
-    best_theta = np.zeros(dim)
-    best = run_batch([job(best_theta)])[0][0]
-    start = best
-    used = 1
-    history = [best]
-    if on_evaluation:
-        on_evaluation(1)
-    sigma = sigma0
-    while used < budget:
-        n = min(batch, budget - used)
-        thetas = [np.clip(best_theta + sigma * rng.standard_normal(dim), -SPAN_DECADES,
-                          SPAN_DECADES) for _ in range(n)]
-        results = run_batch([job(t) for t in thetas])
-        used += n
-        if on_evaluation:
-            on_evaluation(n)
-        scores = [r[0] for r in results]
-        k = int(np.argmin(scores))
-        if scores[k] < best:
-            best, best_theta = scores[k], thetas[k]
-            sigma = min(sigma * 1.3, 1.0)
+    def job(self, theta: np.ndarray, seeds: tuple[int, ...] | None = None) -> Job:
+        """The ``evaluate`` job of ``theta`` (on the tuning seeds unless ``seeds``)."""
+        return (self.scenario, self.controller, self.gains(theta), self.K_values,
+                self.seeds if seeds is None else tuple(seeds), self.duration)
+
+    @property
+    def done(self) -> bool:
+        """Whether the budget is spent."""
+        return self.used >= self.budget and not self._pending
+
+    def ask(self) -> list[Job]:
+        """Jobs of the next generation (the start alone first); [] when done."""
+        if self._pending:
+            raise RuntimeError("tell() the scores of the last ask() first")
+        if self.used >= self.budget:
+            return []
+        if self.used == 0:
+            self._pending = [self.best_theta.copy()]
         else:
-            sigma = max(sigma * 0.8, 0.02)
-        history.append(best)
-    return SearchResult(controller, used, start, best, [float(v) for v in best_theta],
-                        candidate_gains(controller, base, best_theta), history)
+            n = min(self.batch, self.budget - self.used)
+            dim = len(self.best_theta)
+            self._pending = [np.clip(self.best_theta + self.sigma * self.rng.standard_normal(
+                dim), -SPAN_DECADES, SPAN_DECADES) for _ in range(n)]
+        return [self.job(t) for t in self._pending]
+
+    def tell(self, scores: list[float]) -> None:
+        """Objectives of the last ``ask()``'s jobs, in order."""
+        thetas, self._pending = self._pending, []
+        if len(scores) != len(thetas):
+            raise ValueError(f"expected {len(thetas)} scores, got {len(scores)}")
+        first = self.used == 0
+        self.used += len(thetas)
+        k = int(np.argmin(scores))
+        if first:
+            self.best = self.start_score = float(scores[0])
+        elif scores[k] < self.best:
+            self.best, self.best_theta = float(scores[k]), thetas[k]
+            self.sigma = min(self.sigma * 1.3, 1.0)
+        else:
+            self.sigma = max(self.sigma * 0.8, 0.02)
+        self.history.append(self.best)
+
+    def result(self) -> SearchResult:
+        """The outcome so far."""
+        return SearchResult(self.controller, self.used, self.start_score, self.best,
+                            [float(v) for v in self.best_theta], self.gains(self.best_theta),
+                            list(self.history))
+
+
+def search_all(searches: list[Search],
+               run_batch: Callable[[list[Job]], list[tuple[float, list[dict[str, Any]]]]],
+               on_evaluation: Callable[[int], object] | None = None) -> list[SearchResult]:
+    """Run ``searches`` to their budgets, each generation of every search in one
+    ``run_batch`` call (the executor's ``map`` of ``evaluate``); the same results as running
+    them one after the other."""
+    while not all(s.done for s in searches):
+        asked = [(s, s.ask()) for s in searches if not s.done]
+        flat = [job for _, jobs in asked for job in jobs]
+        results = run_batch(flat)
+        i = 0
+        for s, jobs in asked:
+            s.tell([r[0] for r in results[i:i + len(jobs)]])
+            i += len(jobs)
+        if on_evaluation:
+            on_evaluation(len(flat))
+    return [s.result() for s in searches]
+
+
+def search(controller: str, budget: int,
+           run_batch: Callable[[list[Job]], list[tuple[float, list[dict[str, Any]]]]], *,
+           scenario: str, K_values: tuple[float, ...], seeds: tuple[int, ...], batch: int = 4,
+           sigma0: float = 0.4, rng_seed: int = 0, duration: float | None = None,
+           start: Start = "default",
+           on_evaluation: Callable[[int], object] | None = None) -> SearchResult:
+    """Tune ``controller`` with ``budget`` evaluations; ``run_batch`` maps a list of
+    ``evaluate`` jobs to their results; ``start`` is the gain preset (or derived gains)
+    the multipliers apply to."""
+    s = Search(controller, budget, scenario=scenario, K_values=K_values, seeds=seeds,
+               batch=batch, sigma0=sigma0, rng_seed=rng_seed, duration=duration, start=start)
+    return search_all([s], run_batch, on_evaluation)[0]

@@ -17,6 +17,7 @@ from typing import Any
 from rovpilot.cli.common import (
     UserError,
     check_output_file,
+    nonnegative_float,
     nonnegative_int,
     positive_float,
     positive_int,
@@ -45,6 +46,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                    help="random seed of the search (default 0)")
     p.add_argument("--duration", type=positive_float, default=None,
                    help="override duration (s)")
+    p.add_argument("--K", dest="K", nargs="+", type=nonnegative_float, default=None,
+                   help="disturbance levels to tune on, >= 0 (default: the scenario's)")
     p.add_argument("--output", type=Path, default=None,
                    help="TOML to write (default: tuned.toml in the user config directory, "
                         "$XDG_CONFIG_HOME/rovpilot/gains/ or ~/.config/rovpilot/gains/); "
@@ -127,6 +130,8 @@ def command_line(args: argparse.Namespace, scenario: str) -> str:
              f"--batch {args.batch}", f"--seed {args.seed}"]
     if args.controllers:
         parts.append("--controllers " + " ".join(args.controllers))
+    if args.K:
+        parts.append("--K " + " ".join(f"{k:g}" for k in args.K))
     if args.duration is not None:
         parts.append(f"--duration {args.duration:g}")
     if args.start:
@@ -159,9 +164,10 @@ def run(args: argparse.Namespace) -> int:
     name = "tuned" if scenario.vehicle == REFERENCE_VEHICLE else scenario.vehicle
     out_path = check_target(args.output or default_output(name), args.force)
     label, start_at = tuning_start(scenario, args.start)
+    K_values = tuple(args.K or scenario.K_values)
     try:
         searches = [tuning.Search(c, args.budget, scenario=scenario.name,
-                                  K_values=scenario.K_values, seeds=scenario.tuning_seeds,
+                                  K_values=K_values, seeds=scenario.tuning_seeds,
                                   batch=args.batch, rng_seed=args.seed,
                                   duration=args.duration, start=start_at)
                     for c in controllers]
@@ -195,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
             "command": command, "scenario": scenario.name, "vehicle": scenario.vehicle,
             "start": label, "budget": args.budget, "batch": args.batch,
             "search_seed": args.seed, "tuning_seeds": list(scenario.tuning_seeds),
-            "held_out_seeds": list(held_out), "K": list(scenario.K_values),
+            "held_out_seeds": list(held_out), "K": list(K_values),
             "objective": " ".join(tuning.__doc__.split("Objective")[1].split("\n\n")[0]
                                   .split()) if tuning.__doc__ else "",
             "bounds": {**limits.bounds(), "saturation_share": tuning.SAT_MAX_SHARE,

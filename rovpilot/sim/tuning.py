@@ -1,36 +1,38 @@
 """Fair tuning: every controller gets the same search - the same number of closed-loop
 evaluations of the same objective on the same tuning seeds - over its own gains.
 
-Search space: for each tuned gain, two log10 multipliers on the scenario's starting preset
-(``Scenario.tuning_start``, e.g. ``ideal-1khz``),
-one for the translational DOF (x, y, z) and one for the rotational DOF (roll, pitch,
-yaw), each within +-``SPAN_DECADES``. Gains listed as linked follow their gain's
-multiplier (e.g. a projection bound scales with its nominal gain).
+Search space: for each tuned gain, two log10 multipliers on the search's starting gains
+(``rovpilot tune``: the scenario's ``tuning_start``, else the vehicle's shipped preset, else
+``derive_gains`` for a new vehicle), one for the translational DOF (x, y, z) and one for the
+rotational DOF (roll, pitch, yaw), each within +-``SPAN_DECADES``. Gains listed as linked
+follow their gain's multiplier (e.g. a projection bound scales with its nominal gain).
+Every candidate is evaluated with its complete gains (start plus moved ones), which is what
+the written preset holds.
 
 Search: a (1, lambda) evolution strategy in that log space with step-size adaptation:
-start at the defaults, each generation draws ``batch`` candidates around the best so far
-(normal, sigma decades, clipped to the box), keeps the best; sigma grows by 1.3 after a
+start at the starting gains, each generation draws ``batch`` candidates around the best so
+far (normal, sigma decades, clipped to the box), keeps the best; sigma grows by 1.3 after a
 generation that improved and shrinks by 0.8 otherwise. Same budget, batch and random
-seed for every controller.
+seed for every controller. Tuned on the scenario's tuning seeds; ``rovpilot tune`` also
+scores the start and the best on the held-out seeds.
 
-Objective (lower is better), with thrust limits from the scenario's vehicle preset
-(``Limits.for_vehicle``: T200 forward / reverse thrust at the nominal voltage, f_max the
-larger, f_ref the smaller): the mean over K values and tuning seeds of
-    log10(sum_xyz MSE) + log10(sum_xyz MAE) + log10(max angle error, deg)
-    + W_ENERGY log10(energy, Wh) + W_CHATTER chatter_rms / (CHATTER_MAX_SHARE f_ref)
-for a feasible candidate (energy and chattering terms only where the run reports them,
-i.e. with thruster actuation). Feasible means, in every case: the run neither diverged
-nor capsized; RMS demanded force <= MAX_RMS_FORCE and moment <= MAX_RMS_MOMENT (200 N,
-200 N m: what the paper-rov thrusters deliver in surge, twice what cancelling the
-K = 100 disturbance takes); and, with thrusters, peak thrust of any thruster <= f_max,
-time at a thrust limit (saturation_time) <= SAT_MAX_SHARE of the run and time supply
-limited <= SAT_MAX_SHARE, RMS thrust <= RMS_MAX_SHARE f_ref, chattering (RMS change of a
-thruster's thrust from one control period to the next) <= CHATTER_MAX_SHARE f_ref, and
-share of thrust power above 2 Hz <= HF_MAX_SHARE. An infeasible candidate scores
-PENALTY + the sum over cases and bounds of (value / bound - 1) for every bound it
-exceeds, so every feasible candidate beats every infeasible one and, among infeasible
-ones, the smaller excess wins (the search can climb out of an infeasible start); a
-diverged, capsized or non-finite run scores +inf.
+Objective (lower is better): the mean over K values and tuning seeds of J_case = log10(sum_xyz
+MSE, m^2) + log10(sum_xyz MAE, m) + log10(max angle error, deg), plus, for a thruster run
+(command signal = thrust), W_ENERGY (0.5) x log10(energy, Wh) + W_CHATTER (1.0) x
+chatter_rms_N / (CHATTER_MAX_SHARE f_ref). f_max and f_ref are the larger and the smaller
+of the T200's forward and reverse thrust at the vehicle preset's nominal voltage
+(``Limits.for_vehicle``; 51.4 N and 39.9 N at 16 V). A candidate is feasible when every
+case keeps: RMS demanded force <= MAX_RMS_FORCE (200 N) and moment <= MAX_RMS_MOMENT
+(200 N m); and, for a thruster run, peak thrust of every thruster <= f_max, saturation_time
+(share of control periods with a thruster at a limit or the supply limit scaling) and
+supply_limited_time each <= SAT_MAX_SHARE (0.1), RMS thrust <= RMS_MAX_SHARE (0.5) x f_ref,
+chatter_rms_N (RMS period-to-period change of a thruster's thrust) <= CHATTER_MAX_SHARE (0.1)
+x f_ref and chatter_hf_share (thrust power above 2 Hz) <= HF_MAX_SHARE (0.3); a value a
+case does not report, or reports as NaN, is not bounded. An infeasible candidate scores
+PENALTY (1000) + the sum over cases and bounds of (value / bound - 1) for each bound
+exceeded: every feasible candidate beats every infeasible one, and among infeasible ones
+the smaller excess wins, so the search can climb out of an infeasible start. A diverged,
+capsized or collided run (``diverged``), a failing case or a non-finite error scores +inf.
 """
 
 from __future__ import annotations
@@ -45,10 +47,10 @@ import numpy as np
 SPAN_DECADES = 2.0
 MAX_RMS_FORCE = 200.0  # N
 MAX_RMS_MOMENT = 200.0  # N m
-SAT_MAX_SHARE = 0.05  # of the run at a thrust limit, or supply limited
+SAT_MAX_SHARE = 0.1  # of the control periods at a thrust limit, or supply limited
 RMS_MAX_SHARE = 0.5  # RMS thrust per thruster, of f_ref
-CHATTER_MAX_SHARE = 0.05  # RMS period-to-period thrust change, of f_ref
-HF_MAX_SHARE = 0.5  # share of thrust power above 2 Hz
+CHATTER_MAX_SHARE = 0.1  # RMS period-to-period thrust change, of f_ref
+HF_MAX_SHARE = 0.3  # share of thrust power above 2 Hz
 W_ENERGY = 0.5  # weight of log10(energy, Wh)
 W_CHATTER = 1.0  # weight of chatter_rms / (CHATTER_MAX_SHARE f_ref), 0..1 when feasible
 PENALTY = 1000.0  # added to an infeasible candidate's summed excess
@@ -120,38 +122,52 @@ class Limits:
                 "chatter_hf_share": HF_MAX_SHARE}
 
 
+def _reported(case: Mapping[str, Any], key: str) -> float | None:
+    """``case[key]`` as a float (the max of a per-thruster list), or None when the case does
+    not report it or reports NaN (e.g. a high-frequency share of a run too short)."""
+    value = case.get(key)
+    if value is None:
+        return None
+    v = float(max(value)) if isinstance(value, list | tuple) else float(value)
+    return v if math.isfinite(v) or v == math.inf else None
+
+
+def thruster_run(case: Mapping[str, Any], limits: Limits | None) -> bool:
+    """Whether the thruster bounds and effort terms apply: ``limits`` given and the run's
+    command signal is thrust (not tau with ideal actuation)."""
+    return limits is not None and case.get("chatter_signal") == "thrust"
+
+
 def excess(case: Mapping[str, Any], limits: Limits | None) -> float:
     """Sum of (value / bound - 1) over the bounds ``case`` exceeds (0.0: feasible); the
-    thruster bounds apply when ``limits`` is given and the case reports the value."""
+    thruster bounds apply to a thruster run (``thruster_run``)."""
     bounds = {"rms_force": MAX_RMS_FORCE, "rms_moment": MAX_RMS_MOMENT}
-    if limits is not None:
-        bounds = limits.bounds()
-        duration = float(case.get("duration") or 0.0)
-        if duration > 0.0:
-            bounds["saturation_time"] = SAT_MAX_SHARE * duration
-            bounds["supply_limited_time"] = SAT_MAX_SHARE * duration
+    if limits is not None and thruster_run(case, limits):
+        bounds = {**limits.bounds(), "saturation_time": SAT_MAX_SHARE,
+                  "supply_limited_time": SAT_MAX_SHARE}
     total = 0.0
     for key, bound in bounds.items():
-        value = case.get(key)
-        if value is not None and float(value) > bound * (1.0 + 1e-9):
-            total += float(value) / bound - 1.0
+        value = _reported(case, key)
+        if value is not None and value > bound * (1.0 + 1e-9):
+            total += value / bound - 1.0
     return total
 
 
 def case_score(case: Mapping[str, Any], limits: Limits | None) -> float:
-    """Tracking plus energy and chattering terms of one feasible case (module docstring);
-    +inf for a non-finite or zero error."""
+    """Tracking, plus for a thruster run the energy and chattering terms, of one case
+    (module docstring); +inf for a non-finite or zero error."""
     mse, mae = sum(case["mse"]), sum(case["mae"])
     ang = max(case["max_angle_error_deg"])
     if not all(math.isfinite(v) and v > 0.0 for v in (mse, mae, ang)):
         return math.inf
     score = math.log10(mse) + math.log10(mae) + math.log10(ang)
-    energy = case.get("energy_Wh")
-    if energy is not None:
-        score += W_ENERGY * math.log10(max(float(energy), 1e-9))
-    chatter = case.get("chatter_rms_N")
-    if chatter is not None and limits is not None:
-        score += W_CHATTER * float(chatter) / (CHATTER_MAX_SHARE * limits.f_ref)
+    if limits is not None and thruster_run(case, limits):
+        energy = _reported(case, "energy_Wh")
+        chatter = _reported(case, "chatter_rms_N")
+        if energy is not None:
+            score += W_ENERGY * math.log10(max(energy, 1e-9))
+        if chatter is not None:
+            score += W_CHATTER * chatter / (CHATTER_MAX_SHARE * limits.f_ref)
     return score
 
 

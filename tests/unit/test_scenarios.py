@@ -11,7 +11,7 @@ import pytest
 from rovpilot.cli import main
 from rovpilot.sim import report
 from rovpilot.sim.scenarios import SCENARIOS, aggregate, get_scenario, run_case
-from rovpilot.sim.tuning import candidate_gains, dimension, objective
+from rovpilot.sim.tuning import PENALTY, candidate_gains, dimension, objective
 
 
 def _documented_scenarios() -> dict[str, list[str]]:
@@ -92,7 +92,7 @@ def test_tuning_space_and_objective() -> None:
     ok = {"diverged": False, "rms_force": 10.0, "rms_moment": 1.0, "mse": [1e-4] * 3,
           "mae": [1e-2] * 3, "max_angle_error_deg": [0.1, 0.0, 0.0]}
     assert objective([ok]) == pytest.approx(math.log10(3e-4) + math.log10(3e-2) - 1.0)
-    assert objective([{**ok, "rms_force": 1e4}]) == math.inf
+    assert objective([{**ok, "rms_force": 1e4}]) >= PENALTY  # infeasible, ordered by excess
     assert objective([{**ok, "diverged": True}]) == math.inf
 
 
@@ -126,7 +126,16 @@ def test_tune_cli_writes_a_loadable_preset(tmp_path, capsys) -> None:  # type: i
     assert main(["tune", "--budget", "3", "--batch", "2", "--duration", "0.2",
                  "--controllers", "pid", "smc", "--output", str(out), "--workers", "2",
                  "--no-progress"]) == 0
-    assert "wrote" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "wrote" in text and "held-out" in text
     gains = load_gains("pid", out)
     assert gains["omega_n"].shape == (6,)
-    assert "[tuning]" in out.read_text(encoding="utf-8")
+    import tomllib
+
+    doc = tomllib.loads(out.read_text(encoding="utf-8"))
+    assert doc["tuning"]["held_out_seeds"] == list(get_scenario("paper-table2").seeds)
+    assert set(doc["tuning"]["scores"]["pid"]) >= {"start", "best", "held_out_start",
+                                                   "held_out_best"}
+    assert doc["tuning"]["scores"]["pid"]["best"] <= doc["tuning"]["scores"]["pid"]["start"]
+    assert "PENALTY" in doc["tuning"]["objective"] and doc["tuning"]["command"].startswith(
+        "rovpilot tune --scenario paper-table2")

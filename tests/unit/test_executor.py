@@ -19,6 +19,11 @@ JOBS = [("paper-table2-thrusters", c, 10.0, s, "default", 0.3)
         for c in ("mdsmac", "pid") for s in (11, 12)]
 
 
+def canon(results: Any) -> str:
+    """Results as exact text (floats round-trip, NaN equals NaN)."""
+    return json.dumps(results, sort_keys=True)
+
+
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[Any]:
     """A two-process LocalCluster on 127.0.0.1, closed by the fixture."""
@@ -32,7 +37,7 @@ def test_same_results_in_process_on_a_pool_and_on_a_cluster(cluster: Any) -> Non
     pool = run_jobs(run_case_job, JOBS, workers=2)
     dask = run_jobs(run_case_job, JOBS, scheduler=cluster.scheduler_address)
     assert [(r["controller"], r["seed"]) for r in serial] == [(j[1], j[3]) for j in JOBS]
-    assert serial == pool == dask  # bit for bit, in job order
+    assert canon(serial) == canon(pool) == canon(dask)  # bit for bit, in job order
     assert serial[0]["mse"] != serial[1]["mse"]  # the seed matters: not one case copied
 
 
@@ -62,7 +67,7 @@ def test_engines_are_closed_on_exit_and_on_interrupt() -> None:
     with Executor(1, "local") as ex:
         cluster = ex._cluster
         assert ex.kind == "local-cluster" and cluster is not None
-        assert ex.map(run_case_job, JOBS[:1]) == run_jobs(run_case_job, JOBS[:1])
+        assert canon(ex.map(run_case_job, JOBS[:1])) == canon(run_jobs(run_case_job, JOBS[:1]))
     assert ex._client is None and ex._cluster is None
     assert cluster.status.name == "closed"
 
@@ -84,7 +89,8 @@ def test_compare_on_a_local_cluster_equals_one_worker(capsys: pytest.CaptureFixt
     one = json.loads(capsys.readouterr().out)
     assert main([*args, "--workers", "2", "--scheduler", "local"]) == 0
     dask = json.loads(capsys.readouterr().out)
-    assert one["cases"] == dask["cases"] and one["results"] == dask["results"]
+    assert canon(one["cases"]) == canon(dask["cases"])
+    assert canon(one["results"]) == canon(dask["results"])
     assert len(one["cases"]) == 2
 
 
@@ -93,3 +99,15 @@ def test_compare_refuses_a_bad_scheduler(capsys: pytest.CaptureFixture[str]) -> 
         main(["compare", "paper-table2", "--scheduler", "somewhere"])
     assert info.value.code == 2
     assert "tcp://host:8786" in capsys.readouterr().err
+
+
+def test_tune_on_a_cluster_writes_the_same_preset(tmp_path: Any, cluster: Any,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["tune", "--budget", "3", "--batch", "2", "--duration", "0.2", "--controllers",
+            "pid", "--K", "10", "--no-progress", "--force"]
+    one, dask = tmp_path / "one.toml", tmp_path / "dask.toml"
+    assert main([*args, "--workers", "1", "--output", str(one)]) == 0
+    assert main([*args, "--scheduler", cluster.scheduler_address, "--output", str(dask)]) == 0
+    capsys.readouterr()
+    assert one.read_text(encoding="utf-8").replace('name = "one"', "") == \
+        dask.read_text(encoding="utf-8").replace('name = "dask"', "")

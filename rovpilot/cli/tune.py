@@ -182,13 +182,16 @@ def run(args: argparse.Namespace) -> int:
             return ex.map(tuning.evaluate, jobs, on_done=bar.update)
 
         results = tuning.search_all(searches, run_batch)
-        checks = run_batch([job for s, r in zip(searches, results, strict=True)
-                            for job in (s.job(np.zeros_like(s.best_theta), held_out),
-                                        s.job(np.asarray(r.best_theta), held_out))])
+        checks = ex.map(tuning.evaluate_all,
+                        [job for s, r in zip(searches, results, strict=True)
+                         for job in (s.job(np.zeros_like(s.best_theta), held_out),
+                                     s.job(np.asarray(r.best_theta), held_out))],
+                        on_done=bar.update)
     wall = time.perf_counter() - begin
-    held = {r.controller: (checks[2 * i][0], checks[2 * i + 1][0])
-            for i, r in enumerate(results)}
     limits = tuning.Limits.for_vehicle(scenario.vehicle)
+    held = {r.controller: (tuning.HeldOut.of(checks[2 * i][1], limits),
+                           tuning.HeldOut.of(checks[2 * i + 1][1], limits))
+            for i, r in enumerate(results)}
     command = command_line(args, scenario.name)
     doc: dict[str, Any] = {
         "format": 1,
@@ -208,10 +211,13 @@ def run(args: argparse.Namespace) -> int:
                        "supply_limited_share": tuning.SAT_MAX_SHARE},
             "weights": {"energy": tuning.W_ENERGY, "chatter": tuning.W_CHATTER,
                         "penalty": tuning.PENALTY},
-            "scores": {r.controller: {"start": r.start_score, "best": r.best_score,
-                                      "held_out_start": held[r.controller][0],
-                                      "held_out_best": held[r.controller][1],
-                                      "evaluations": r.evaluations} for r in results},
+            "scores": {r.controller: {
+                "start": r.start_score, "best": r.best_score, "evaluations": r.evaluations,
+                **{f"held_out_{which}{key}": value
+                   for which, h in zip(("start", "best"), held[r.controller], strict=True)
+                   for key, value in (("", h.score), ("_failed", h.failed),
+                                      ("_cases", h.total), ("_others", h.survivors))}}
+                for r in results},
         },
     }
     for r in results:  # complete tables: the preset is exactly what was evaluated
@@ -231,6 +237,6 @@ def run(args: argparse.Namespace) -> int:
     for r in results:
         h0, h1 = held[r.controller]
         print(f"{r.controller:7s} {r.evaluations:4d} evaluations  tuning {r.start_score:9.3f} "
-              f"-> {r.best_score:9.3f}   held-out {h0:9.3f} -> {h1:9.3f}")
+              f"-> {r.best_score:9.3f}   held-out {h0.text()} -> {h1.text()}")
     print(f"wrote {out_path} in {wall:.0f} s; use it with --gains {out_path}")
     return 0

@@ -209,6 +209,48 @@ def evaluate(job: Job) -> tuple[float, list[dict[str, Any]]]:
     return objective(cases, limits), cases
 
 
+def evaluate_all(job: Job) -> tuple[float, list[dict[str, Any]]]:
+    """Like ``evaluate`` but runs every (K, seed) even after a failure (for the held-out
+    report); a case that raises counts as diverged, with its ``error``."""
+    from rovpilot.sim.scenarios import get_scenario, run_case
+
+    scenario, controller, gains, K_values, seeds, duration = job
+    limits = Limits.for_vehicle(get_scenario(scenario).vehicle)
+    cases = []
+    for K in K_values:
+        for seed in seeds:
+            try:
+                cases.append(run_case(scenario, controller, K, seed, gains, duration))
+            except (ValueError, FloatingPointError) as exc:
+                cases.append({"K": K, "seed": seed, "diverged": True, "error": str(exc)})
+    return objective(cases, limits), cases
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """Score of gains on held-out seeds: ``score`` the objective over every case (+inf when
+    one failed), ``failed`` of ``total`` cases diverged, capsized or collided, and
+    ``survivors`` the objective over the others (how the rest flew)."""
+
+    score: float
+    failed: int
+    total: int
+    survivors: float
+
+    @classmethod
+    def of(cls, cases: list[dict[str, Any]], limits: Limits | None) -> HeldOut:
+        """From ``evaluate_all``'s cases."""
+        bad = [bool(c.get("diverged") or c.get("capsized")) for c in cases]
+        ok = [c for c, b in zip(cases, bad, strict=True) if not b]
+        return cls(objective(cases, limits), sum(bad), len(cases), objective(ok, limits))
+
+    def text(self) -> str:
+        """E.g. ``-3.21 (0/9 failed)`` or ``inf (2/9 failed; others -3.02)``."""
+        if not self.failed:
+            return f"{self.score:.3f} (0/{self.total} failed)"
+        return f"inf ({self.failed}/{self.total} failed; others {self.survivors:.3f})"
+
+
 Start = str | Mapping[str, Mapping[str, Any]]
 
 

@@ -175,3 +175,13 @@ def test_tune_starts_from_the_vehicles_gains() -> None:
     label, start = tuning_start(other, None)
     assert label == "derived" and set(start) == set(tuning.TUNING_SPACE)
     assert default_output("bluerov2-heavy").name == "bluerov2-heavy.toml"
+
+
+def test_held_out_report_counts_failures_and_scores_the_rest() -> None:
+    good, bad = thruster_case(), thruster_case(diverged=True)
+    h = tuning.HeldOut.of([good, bad, good], LIMITS)
+    assert h.score == math.inf and (h.failed, h.total) == (1, 3)
+    assert h.survivors == pytest.approx(objective([good], LIMITS))
+    assert h.text().startswith("inf (1/3 failed; others ")
+    clean = tuning.HeldOut.of([good], LIMITS)
+    assert clean.text() == f"{objective([good], LIMITS):.3f} (0/1 failed)"

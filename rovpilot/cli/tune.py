@@ -220,9 +220,9 @@ def run(args: argparse.Namespace) -> int:
                 for r in results},
         },
     }
-    for r in results:  # complete tables: the preset is exactly what was evaluated
+    for r in results:  # complete, unrounded tables: exactly the gains evaluated
         doc[r.controller] = gains_to_toml_table(
-            {k: np.asarray(v) for k, v in r.best_gains.items()})
+            {k: np.asarray(v) for k, v in r.best_gains.items()}, digits=None)
     header = (f"# Written by `{command}` - regenerate, do not edit by hand.\n"
               f"# Multipliers searched in log space on the {label} gains; complete tables, "
               "objective and scores below; see rovpilot/sim/tuning.py.\n")

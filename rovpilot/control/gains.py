@@ -232,10 +232,14 @@ def load_gains(controller: str, preset: str | Path = "default",
     return gains
 
 
-def gains_to_toml_table(gains: Mapping[str, FloatArray]) -> dict[str, float | list[float]]:
-    """Gains as TOML values: a scalar where all six DOF agree, else six values."""
+def gains_to_toml_table(gains: Mapping[str, FloatArray],
+                        digits: int | None = 6) -> dict[str, float | list[float]]:
+    """Gains as TOML values: a scalar where all six DOF agree, else six values; rounded to
+    ``digits`` significant digits (None: exact, as evaluated)."""
     out: dict[str, float | list[float]] = {}
     for key, arr in gains.items():
-        vals = [float(f"{v:.6g}") for v in np.asarray(arr, dtype=float)]
-        out[key] = vals[0] if all(math.isclose(v, vals[0]) for v in vals) else vals
+        vals = [float(v) if digits is None else float(f"{v:.{digits}g}")
+                for v in np.asarray(arr, dtype=float)]
+        same = all(v == vals[0] if digits is None else math.isclose(v, vals[0]) for v in vals)
+        out[key] = vals[0] if same else vals
     return out

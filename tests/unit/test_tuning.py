@@ -185,3 +185,12 @@ def test_held_out_report_counts_failures_and_scores_the_rest() -> None:
     assert h.text().startswith("inf (1/3 failed; others ")
     clean = tuning.HeldOut.of([good], LIMITS)
     assert clean.text() == f"{objective([good], LIMITS):.3f} (0/1 failed)"
+
+
+def test_tuned_tables_are_written_unrounded() -> None:
+    from rovpilot.control.gains import gains_to_toml_table
+
+    g = {"k1": np.array([1.0 / 3.0] * 5 + [1.0 / 3.0 + 1e-12])}
+    assert gains_to_toml_table(g)["k1"] == pytest.approx(0.333333)  # rounded, one scalar
+    exact = gains_to_toml_table(g, digits=None)["k1"]
+    assert isinstance(exact, list) and exact[-1] == 1.0 / 3.0 + 1e-12

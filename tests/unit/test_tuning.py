@@ -167,12 +167,18 @@ def test_tune_starts_from_the_vehicles_gains() -> None:
     from rovpilot.sim.scenarios import Scenario, get_scenario
 
     assert tuning_start(get_scenario("paper-table2"), None) == ("ideal-1khz", "ideal-1khz")
-    assert tuning_start(get_scenario("vehicle-helix-bluerov2"), None)[0] == "bluerov2-heavy"
-    assert tuning_start(get_scenario("vehicle-helix"), None)[0] == "default"
-    other = Scenario(name="x", description="", duration=1.0, plant_dt=0.01,
-                     control_period=0.01, eta0=(0.0,) * 6, K_values=(1.0,), seeds=(3,),
-                     tuning_seeds=(1,), vehicle="paper-rov-listed-mass")
-    label, start = tuning_start(other, None)
+    for name in ("vehicle-helix-bluerov2", "vehicle-lat"):  # the scenario's own start
+        assert tuning_start(get_scenario(name), None)[0] == get_scenario(name).tuning_start
+
+    def on(vehicle: str) -> Scenario:  # a scenario without a start of its own
+        return Scenario(name="x", description="", duration=1.0, plant_dt=0.01,
+                        control_period=0.01, eta0=(0.0,) * 6, K_values=(1.0,), seeds=(3,),
+                        tuning_seeds=(1,), vehicle=vehicle)
+
+    assert tuning_start(on("bluerov2-heavy"), None)[0] == "bluerov2-heavy"  # shipped preset
+    assert tuning_start(on("paper-rov"), None)[0] == "default"
+    assert tuning_start(on("bluerov2-heavy"), "derived")[0] == "derived"
+    label, start = tuning_start(on("paper-rov-listed-mass"), None)  # no preset: the rule
     assert label == "derived" and set(start) == set(tuning.TUNING_SPACE)
     assert default_output("bluerov2-heavy").name == "bluerov2-heavy.toml"
 

@@ -251,8 +251,12 @@ class Daemon:
         result = 0
         if cmd == MAV_CMD_DO_PAUSE_CONTINUE:
             self._pause(now, m.param1 == 0.0, "MAV_CMD_DO_PAUSE_CONTINUE")
-        elif cmd == MAV_CMD_MISSION_START:
-            self._pause(now, False, "MAV_CMD_MISSION_START")
+        elif cmd == MAV_CMD_MISSION_START:  # resumes a paused mission; starts nothing new
+            if self.plan is not None and self.plan.paused_at is not None:
+                self._pause(now, False, "MAV_CMD_MISSION_START")
+            else:
+                result = 1  # MAV_RESULT_TEMPORARILY_REJECTED: busy
+                self.status("a mission is flying: start refused", 4)
         elif cmd == MAV_CMD_DO_FLIGHTTERMINATION and m.param1 >= 0.5:
             self.stop_request = (ExitCode.STOPPED, "abort", "MAV_CMD_DO_FLIGHTTERMINATION")
         else:

@@ -317,13 +317,14 @@ def test_pause_resume_abort_commands_addressed_to_the_daemon() -> None:
         assert d.plan.paused_at is not None
         command(300, 0.0)  # MAV_CMD_MISSION_START resumes
         assert d.plan.paused_at is None
+        command(300, 0.0)  # ... but starts nothing while one flies: temporarily rejected
         command(185, 1.0)  # flight termination: abort
         assert d.stop_request is not None and d.stop_request[1] == "abort"
         peer.settimeout(2.0)
         acks = [x for x in mavlink.MAVLink(None).parse_buffer(peer.recv(65536)) or []
                 if x.get_type() == "COMMAND_ACK"]
         assert [(a.command, a.result, a.target_system) for a in acks] == [
-            (193, 0, 250), (300, 0, 250), (185, 0, 250)]
+            (193, 0, 250), (300, 0, 250), (300, 1, 250), (185, 0, 250)]
         peer.close()
         link.close()
     finally:

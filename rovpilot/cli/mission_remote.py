@@ -64,6 +64,8 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Do one remote operation; print the answer."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
     from rovpilot.daemon import remote
 
     action = args.mission_command
@@ -92,11 +94,11 @@ def run(args: argparse.Namespace) -> int:
                 answer = remote.RemoteAnswer(followed.ok, answer.lines + followed.lines,
                                              followed.timed_out)
         elif action == "pause":
-            answer = client.command(remote.MAV_CMD_DO_PAUSE_CONTINUE, 0, what="pause")
+            answer = client.command(mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 0, what="pause")
         elif action == "resume":
-            answer = client.command(remote.MAV_CMD_DO_PAUSE_CONTINUE, 1, what="resume")
+            answer = client.command(mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 1, what="resume")
         elif action == "abort":
-            answer = client.command(remote.MAV_CMD_DO_FLIGHTTERMINATION, 1, what="abort")
+            answer = client.command(mavlink.MAV_CMD_DO_FLIGHTTERMINATION, 1, what="abort")
         else:
             answer = client.status()
             if answer.ok and args.wait is not None:

@@ -19,15 +19,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from rovpilot.daemon.library import is_mission_name, name_code
 from rovpilot.ftp.protocol import crc32
 
-MAV_TYPE_ONBOARD_CONTROLLER = 18
-MAV_TYPE_GCS = 6
-MAV_AUTOPILOT_INVALID = 8
-MAV_CMD_MISSION_START = 300
-MAV_CMD_DO_PAUSE_CONTINUE = 193
-MAV_CMD_DO_FLIGHTTERMINATION = 185
 RESULT_NAMES = {0: "accepted", 1: "temporarily rejected", 2: "denied", 3: "unsupported",
                 4: "failed", 5: "in progress", 6: "cancelled"}
 IDLE_DETECTION_S = 1.2  # s of FTP silence that ends an operation without a completion
@@ -90,7 +86,7 @@ class RemoteDaemon:
 
     def _hook(self, master: Any, m: Any) -> None:
         kind = m.get_type()
-        if kind == "HEARTBEAT" and self._ours(m) and m.type == MAV_TYPE_ONBOARD_CONTROLLER:
+        if kind == "HEARTBEAT" and self._ours(m) and m.type == mavlink.MAV_TYPE_ONBOARD_CONTROLLER:
             self.heartbeat = m
             if self.target_system is None:
                 self.target_system = m.get_srcSystem()
@@ -111,7 +107,7 @@ class RemoteDaemon:
                 self.last_crc = struct.unpack_from("<I", payload, 12)[0]
 
     def _beat(self) -> None:
-        self.master.mav.heartbeat_send(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        self.master.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
     def _pump(self, seconds: float) -> None:
         """Read for ``seconds`` (our heartbeat once a second)."""
@@ -254,7 +250,7 @@ class RemoteDaemon:
             return RemoteAnswer(False, [f"{name!r} is not in the vehicle's library: "
                                         + (", ".join(listing.names) or "(empty)")])
         index = listing.names.index(name)
-        return self.command(MAV_CMD_MISSION_START, index, name_code(name),
+        return self.command(mavlink.MAV_CMD_MISSION_START, index, name_code(name),
                             what=f"start {name}")
 
     def status(self) -> RemoteAnswer:

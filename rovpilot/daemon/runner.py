@@ -30,8 +30,6 @@ from rovpilot.daemon.settings import DaemonSettings
 from rovpilot.daemon.stats import LoopStats
 from rovpilot.daemon.supervisor import Failsafe, Supervisor
 from rovpilot.daemon.vehicle_link import (
-    MAV_STATE_ACTIVE,
-    MAV_STATE_CRITICAL,
     MODE_FLYING,
     MODE_PAUSED,
     MODE_STARTING,
@@ -62,11 +60,6 @@ from rovpilot.vehicle import esc
 from rovpilot.vehicle.gnc import ssa
 from rovpilot.vehicle.params import VehicleParams
 
-MAV_CMD_DO_PAUSE_CONTINUE = 193
-MAV_CMD_MISSION_START = 300
-MAV_CMD_DO_FLIGHTTERMINATION = 185
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_DO_SET_MODE = 176
 ARDUSUB_MODE_SURFACE = 9
 _RANGE_NAMES = {0: "forward", 2: "starboard", 4: "aft", 6: "port", 24: "up", 25: "down"}
 _PROGRESS_EVERY_S = 0.5  # loop time between progress callbacks
@@ -248,19 +241,19 @@ class Daemon:
         if (m.target_system, m.target_component) != (link.system_id, link.component_id):
             return
         cmd = int(m.command)
-        result = 0
-        if cmd == MAV_CMD_DO_PAUSE_CONTINUE:
+        result = mavlink.MAV_RESULT_ACCEPTED
+        if cmd == mavlink.MAV_CMD_DO_PAUSE_CONTINUE:
             self._pause(now, m.param1 == 0.0, "MAV_CMD_DO_PAUSE_CONTINUE")
-        elif cmd == MAV_CMD_MISSION_START:  # resumes a paused mission; starts nothing new
+        elif cmd == mavlink.MAV_CMD_MISSION_START:  # resumes a paused mission; starts nothing new
             if self.plan is not None and self.plan.paused_at is not None:
                 self._pause(now, False, "MAV_CMD_MISSION_START")
             else:
-                result = 1  # MAV_RESULT_TEMPORARILY_REJECTED: busy
+                result = mavlink.MAV_RESULT_TEMPORARILY_REJECTED  # busy
                 self.status("a mission is flying: start refused", 4)
-        elif cmd == MAV_CMD_DO_FLIGHTTERMINATION and m.param1 >= 0.5:
+        elif cmd == mavlink.MAV_CMD_DO_FLIGHTTERMINATION and m.param1 >= 0.5:
             self.stop_request = (ExitCode.STOPPED, "abort", "MAV_CMD_DO_FLIGHTTERMINATION")
         else:
-            result = 3  # MAV_RESULT_UNSUPPORTED
+            result = mavlink.MAV_RESULT_UNSUPPORTED
         link.send(mavlink.MAVLink_command_ack_message(cmd, result, 0, 0, m.get_srcSystem(),
                                                       m.get_srcComponent()))
 
@@ -328,7 +321,7 @@ class Daemon:
             startup.run(self)
             gc.collect()
             gc.freeze()  # the set-up objects need no more scanning: shorter GC pauses
-            self.link.state = MAV_STATE_ACTIVE
+            self.link.state = mavlink.MAV_STATE_ACTIVE
             self.link.mode = MODE_FLYING
             flight_start = time.monotonic()
             try:
@@ -349,7 +342,7 @@ class Daemon:
         finally:
             self.link.mode = MODE_STOPPING
             if result.code != ExitCode.COMPLETED:
-                self.link.state = MAV_STATE_CRITICAL
+                self.link.state = mavlink.MAV_STATE_CRITICAL
                 self.say(f"{result.kind}: {result.detail}")
             with contextlib.suppress(OSError):
                 self.status(f"{result.kind}: {result.detail}",
@@ -444,9 +437,9 @@ class Daemon:
             failsafe = result.code in (ExitCode.FAILSAFE, ExitCode.LINK_LOST,
                                        ExitCode.MISSION_FAILED)
             if self.armed_by_us:
-                link.command(MAV_CMD_COMPONENT_ARM_DISARM, 0, timeout=1.0)
+                link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, timeout=1.0)
             if failsafe and self.s.on_failsafe == "surface":
-                link.command(MAV_CMD_DO_SET_MODE, 1, ARDUSUB_MODE_SURFACE, timeout=1.0)
+                link.command(mavlink.MAV_CMD_DO_SET_MODE, 1, ARDUSUB_MODE_SURFACE, timeout=1.0)
             if failsafe and self.s.on_failsafe == "hold":
                 self.say("holding neutral until stopped (SIGINT/SIGTERM)")
                 self.stop_request = None

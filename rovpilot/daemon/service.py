@@ -34,23 +34,12 @@ from rovpilot.daemon.logstore import LogStore
 from rovpilot.daemon.notify import Notifier
 from rovpilot.daemon.settings import DaemonSettings, ServiceSettings
 from rovpilot.daemon.vehicle_link import (
-    MAV_AUTOPILOT_INVALID,
-    MAV_STATE_CRITICAL,
-    MAV_STATE_STANDBY,
     MODE_IDLE,
     VehicleLink,
 )
 from rovpilot.exceptions import RovpilotError
 from rovpilot.mission import MissionError
 
-MAV_CMD_MISSION_START = 300
-MAV_CMD_DO_PAUSE_CONTINUE = 193
-MAV_CMD_DO_FLIGHTTERMINATION = 185
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_TEMPORARILY_REJECTED = 1
-MAV_RESULT_DENIED = 2
-MAV_RESULT_UNSUPPORTED = 3
-MAV_TYPE_GCS = 6
 SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6
 _STATUS_EVERY_S = 5.0  # s between systemd STATUS updates while flying
 #: FTP opcodes that change the library or finish an upload (validation): refused in flight
@@ -109,8 +98,8 @@ class Service:
         if self.serve_ftp(m, now):
             return
         kind = m.get_type()
-        if kind == "HEARTBEAT" and not self._autopilot_seen and m.type != MAV_TYPE_GCS \
-                and m.autopilot != MAV_AUTOPILOT_INVALID:
+        if kind == "HEARTBEAT" and not self._autopilot_seen and m.type != mavlink.MAV_TYPE_GCS \
+                and m.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
             self._autopilot_seen = True
             self.link.target_system, self.link.target_component = (m.get_srcSystem(),
                                                                    m.get_srcComponent())
@@ -160,34 +149,35 @@ class Service:
         if (m.target_system, m.target_component) != (link.system_id, link.component_id):
             return
         cmd = int(m.command)
-        if cmd == MAV_CMD_MISSION_START:
+        if cmd == mavlink.MAV_CMD_MISSION_START:
             result, text = self._start(m)
-        elif cmd in (MAV_CMD_DO_PAUSE_CONTINUE, MAV_CMD_DO_FLIGHTTERMINATION):
-            result, text = MAV_RESULT_DENIED, "idle: no mission is flying"
+        elif cmd in (mavlink.MAV_CMD_DO_PAUSE_CONTINUE, mavlink.MAV_CMD_DO_FLIGHTTERMINATION):
+            result, text = mavlink.MAV_RESULT_DENIED, "idle: no mission is flying"
         else:
-            result, text = MAV_RESULT_UNSUPPORTED, ""
+            result, text = mavlink.MAV_RESULT_UNSUPPORTED, ""
         link.send(mavlink.MAVLink_command_ack_message(
             cmd, result, 0, 0, m.get_srcSystem(), m.get_srcComponent()))
         if text:
-            self.status(text, SEVERITY_INFO if result == MAV_RESULT_ACCEPTED
+            self.status(text, SEVERITY_INFO if result == mavlink.MAV_RESULT_ACCEPTED
                         else SEVERITY_WARNING)
 
     def _start(self, m: Any) -> tuple[int, str]:
         if self.start_request is not None:
-            return MAV_RESULT_TEMPORARILY_REJECTED, "a start is already pending"
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED, "a start is already pending"
         if self.busy_reporting():  # not while the last log's analysis takes the CPU
-            return MAV_RESULT_TEMPORARILY_REJECTED, "still analysing the last flight"
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED, "still analysing the last flight"
         if not self._autopilot_seen:
-            return MAV_RESULT_TEMPORARILY_REJECTED, "no autopilot heartbeat yet"
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED, "no autopilot heartbeat yet"
         index, check = m.param1, m.param2
         if not (float(index).is_integer() and float(check).is_integer()):
-            return MAV_RESULT_DENIED, "start: param1 (index), param2 (code) must be integers"
+            return (mavlink.MAV_RESULT_DENIED,
+                    "start: param1 (index), param2 (code) must be integers")
         try:
             request = self.library.start(int(index), int(check))
         except (ValueError, MissionError) as exc:
-            return MAV_RESULT_DENIED, f"refused: {str(exc).splitlines()[0]}"
+            return mavlink.MAV_RESULT_DENIED, f"refused: {str(exc).splitlines()[0]}"
         self.start_request = request
-        return MAV_RESULT_ACCEPTED, f"starting {request.name}"
+        return mavlink.MAV_RESULT_ACCEPTED, f"starting {request.name}"
 
     def status(self, text: str, severity: int = SEVERITY_INFO) -> None:
         """A STATUSTEXT from our component (a GCS shows it) and a journal line."""
@@ -216,7 +206,7 @@ class Service:
         """Idle until stopped; fly each mission started. Returns the exit code (0 when
         stopped by a signal; LINK_LOST when the connection closed)."""
         link = self.link
-        link.state, link.mode = MAV_STATE_STANDBY, MODE_IDLE
+        link.state, link.mode = mavlink.MAV_STATE_STANDBY, MODE_IDLE
         from rovpilot.daemon.doctor import PROBE_MISSION
 
         t0 = time.perf_counter()  # the validator's first call loads the mission machinery
@@ -320,7 +310,7 @@ class Service:
                               None if folder is None else str(folder), result.flown)
         self.flights.append(record)
         ended_well = result.code in (ExitCode.COMPLETED, ExitCode.STOPPED)  # flown or aborted
-        link.state = MAV_STATE_STANDBY if ended_well else MAV_STATE_CRITICAL
+        link.state = mavlink.MAV_STATE_STANDBY if ended_well else mavlink.MAV_STATE_CRITICAL
         self.status(f"idle after {request.name}: {result.kind}",
                     SEVERITY_INFO if ended_well else SEVERITY_CRITICAL)
         self.notifier.status(f"idle; last: {request.name} {result.kind}")

@@ -35,7 +35,6 @@ SERVO_FUNCTION_RCIN1 = 51  # RCIN1 .. RCIN16 = 51 .. 66
 #: (about +-25 us), for this long (s).
 PROBE_OFFSET_US = 8
 PROBE_S = 0.6
-MAV_RESULT_ACCEPTED = 0
 #: REQUEST_DATA_STREAM group of each stream (ArduPilot's grouping), for the fallback.
 STREAM_GROUPS: dict[str, int] = {
     "ATTITUDE": 10, "RAW_IMU": 1, "SCALED_IMU2": 1, "SCALED_PRESSURE2": 1,
@@ -66,7 +65,7 @@ def run(d: Daemon) -> None:
         bump_test(d)
     if s.arm:
         result = link.command(400, 1)
-        if result != MAV_RESULT_ACCEPTED:
+        if result != mavlink.MAV_RESULT_ACCEPTED:
             raise StartupError(f"arming refused (COMMAND_ACK result {result})")
         d.armed_by_us = True
         d.check("arm: armed")

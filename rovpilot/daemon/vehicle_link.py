@@ -22,12 +22,6 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from rovpilot.daemon.exceptions import LinkLostError, StartupError
 from rovpilot.link.transport import Hub, Link, MavFactory
 
-MAV_TYPE_ONBOARD_CONTROLLER = 18
-MAV_AUTOPILOT_INVALID = 8
-MAV_STATE_ACTIVE = 4
-MAV_STATE_STANDBY = 3
-MAV_STATE_CRITICAL = 5
-MAV_RESULT_ACCEPTED = 0
 #: Our HEARTBEAT's custom_mode: what the daemon is doing (docs/daemon.md, "Status").
 MODE_IDLE = 0
 MODE_STARTING = 1
@@ -36,9 +30,6 @@ MODE_PAUSED = 3
 MODE_STOPPING = 4
 MODE_NAMES = {MODE_IDLE: "idle", MODE_STARTING: "starting", MODE_FLYING: "flying",
               MODE_PAUSED: "paused", MODE_STOPPING: "stopping"}
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_DO_SET_MODE = 176
 IGNORE_LOW = 65535  # RC_CHANNELS_OVERRIDE channels 1-8: ignore
 IGNORE_HIGH = 0  # channels 9-18: ignore
 
@@ -72,7 +63,7 @@ class VehicleLink:
         self.autopilot_heartbeat: Any = None
         self.last_heartbeat = -math.inf
         self.next_heartbeat = -math.inf
-        self.state = MAV_STATE_STANDBY
+        self.state = mavlink.MAV_STATE_STANDBY
         #: HEARTBEAT custom_mode: what the daemon is doing (``rovpilot.daemon.service``)
         self.mode = 0
         #: called whenever our HEARTBEAT goes out (the service pings systemd's watchdog)
@@ -110,8 +101,8 @@ class VehicleLink:
         if force or now >= self.next_heartbeat:
             self.next_heartbeat = now + 1.0
             self.send(mavlink.MAVLink_heartbeat_message(
-                MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, self.mode, self.state,
-                3))
+                mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, self.mode,
+                self.state, 3))
             if self.on_heartbeat is not None:
                 self.on_heartbeat(now)
 
@@ -178,7 +169,7 @@ class VehicleLink:
         """Wait for the autopilot's HEARTBEAT (any system, component 1); adopts its system
         id as the target. Raises StartupError naming the connection when none comes."""
         msg = self.wait_for(lambda m: m.get_type() == "HEARTBEAT" and m.type != 6
-                            and m.autopilot != MAV_AUTOPILOT_INVALID, timeout)
+                            and m.autopilot != mavlink.MAV_AUTOPILOT_INVALID, timeout)
         if msg is None:
             raise StartupError(f"{self.url}: no HEARTBEAT from an autopilot within "
                                f"{timeout:g} s (is it running, and is this the right port?)")
@@ -234,7 +225,8 @@ class VehicleLink:
 
     def set_interval(self, msg_id: int, hz: float) -> bool:
         """MAV_CMD_SET_MESSAGE_INTERVAL; True when accepted."""
-        return self.command(MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz) == MAV_RESULT_ACCEPTED
+        result = self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
+        return result == mavlink.MAV_RESULT_ACCEPTED
 
     def close(self) -> None:
         """Flush and close the connection."""

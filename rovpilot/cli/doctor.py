@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -37,11 +36,11 @@ def run(args: argparse.Namespace) -> int:
     """Run every check; 0 when all pass, 3 when one fails, 2 for bad arguments."""
     import json
 
+    from rovpilot.cli.flight_args import open_link
     from rovpilot.daemon.doctor import PROBE_MISSION, examine
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.runner import Daemon
     from rovpilot.daemon.settings import find_config, load_config
-    from rovpilot.daemon.vehicle_link import VehicleLink
     from rovpilot.exceptions import ConfigError
     from rovpilot.mission import loads_mission
     from rovpilot.vehicle import load_vehicle
@@ -65,11 +64,8 @@ def run(args: argparse.Namespace) -> int:
         return ExitCode.USAGE
     preset = params.name if params.name in list_presets() else "paper-rov"
     mission = loads_mission(PROBE_MISSION.format(vehicle=preset), "<doctor>")
-    try:
-        link = VehicleLink(url, time.monotonic, system_id=settings.system_id,
-                           component_id=settings.component_id)
-    except (ConnectionError, OSError, ValueError) as exc:
-        print(f"rovpilot doctor: {exc}", file=sys.stderr)
+    link = open_link(url, settings, "doctor")
+    if link is None:
         return ExitCode.STARTUP
     try:
         daemon = Daemon(mission, settings, link, params=params, lockstep=args.lockstep)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import Any
 
 
 def add_flight_arguments(p: argparse.ArgumentParser, *, seed_help: str,
@@ -35,3 +36,18 @@ def default_log(mission_name: str, controller: str, seed: int, suffix: str = "")
     """``logs/<mission>-<controller>-s<seed>-<time><suffix>``."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
     return Path("logs") / f"{mission_name}-{controller}-s{seed}-{stamp}{suffix}"
+
+
+def open_link(url: str, settings: Any, command: str) -> Any:
+    """The daemon's ``VehicleLink`` to ``url`` with ``settings``' ids, or None after one
+    line on stderr (``rovpilot COMMAND: ...``) when it cannot be opened."""
+    import sys
+
+    from rovpilot.daemon.vehicle_link import VehicleLink
+
+    try:
+        return VehicleLink(url, time.monotonic, system_id=settings.system_id,
+                           component_id=settings.component_id)
+    except (ConnectionError, OSError, ValueError) as exc:
+        print(f"rovpilot {command}: {exc}", file=sys.stderr)
+        return None

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from rovpilot.cli.flight_args import add_flight_arguments, default_log
+from rovpilot.cli.flight_args import add_flight_arguments, default_log, open_link
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -198,7 +198,6 @@ def _idle(args: argparse.Namespace, config: Any, stack: contextlib.ExitStack) ->
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.notify import Notifier
     from rovpilot.daemon.service import Service
-    from rovpilot.daemon.vehicle_link import VehicleLink
     from rovpilot.exceptions import RovpilotError
     from rovpilot.vehicle import load_vehicle
     from rovpilot.world import cabin
@@ -221,11 +220,8 @@ def _idle(args: argparse.Namespace, config: Any, stack: contextlib.ExitStack) ->
         if url is None:
             return ExitCode.STARTUP
     d = config.daemon
-    try:
-        link = VehicleLink(url, time.monotonic, system_id=d.system_id,
-                           component_id=d.component_id)
-    except (ConnectionError, OSError, ValueError) as exc:
-        print(f"rovpilot run: {exc}", file=sys.stderr)
+    link = open_link(url, d, "run")
+    if link is None:
         return ExitCode.STARTUP
     stack.callback(link.close)
     notifier = Notifier()
@@ -251,7 +247,6 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.flight import analyse, close_log, open_log
     from rovpilot.daemon.runner import Daemon
-    from rovpilot.daemon.vehicle_link import VehicleLink
     from rovpilot.exceptions import RovpilotError
 
     say = _printer(args.json)
@@ -284,11 +279,8 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
         if url is None:
             return ExitCode.STARTUP
     say(f"connecting to {url} as {settings.system_id}/{settings.component_id}")
-    try:
-        link = VehicleLink(url, time.monotonic, system_id=settings.system_id,
-                           component_id=settings.component_id)
-    except (ConnectionError, OSError, ValueError) as exc:
-        print(f"rovpilot run: {exc}", file=sys.stderr)
+    link = open_link(url, settings, "run")
+    if link is None:
         return ExitCode.STARTUP
     stack.callback(link.close)
     bar = None if args.no_progress or args.json else _bar()

@@ -191,38 +191,34 @@ Job = tuple[str, str, dict[str, list[float]], tuple[float, ...], tuple[int, ...]
 
 def evaluate(job: Job) -> tuple[float, list[dict[str, Any]]]:
     """Run one candidate - job (scenario, controller, complete gains, K values, seeds,
-    duration) - on every (K, seed); returns (objective, summaries). Top-level so worker
-    processes and Dask workers can run it; deterministic in the job."""
-    from rovpilot.sim.scenarios import get_scenario, run_case
-
-    scenario, controller, gains, K_values, seeds, duration = job
-    limits = Limits.for_vehicle(get_scenario(scenario).vehicle)
-    cases = []
-    for K in K_values:
-        for seed in seeds:
-            try:
-                cases.append(run_case(scenario, controller, K, seed, gains, duration))
-            except (ValueError, FloatingPointError):
-                return math.inf, cases
-            if cases[-1]["diverged"] or cases[-1].get("capsized"):
-                return math.inf, cases
-    return objective(cases, limits), cases
+    duration) - on every (K, seed), stopping at the first failure (+inf); returns
+    (objective, summaries). Top-level so worker processes and Dask workers can run it;
+    deterministic in the job."""
+    return _evaluate(job, stop_at_failure=True)
 
 
 def evaluate_all(job: Job) -> tuple[float, list[dict[str, Any]]]:
     """Like ``evaluate`` but runs every (K, seed) even after a failure (for the held-out
     report); a case that raises counts as diverged, with its ``error``."""
+    return _evaluate(job, stop_at_failure=False)
+
+
+def _evaluate(job: Job, stop_at_failure: bool) -> tuple[float, list[dict[str, Any]]]:
     from rovpilot.sim.scenarios import get_scenario, run_case
 
     scenario, controller, gains, K_values, seeds, duration = job
     limits = Limits.for_vehicle(get_scenario(scenario).vehicle)
-    cases = []
+    cases: list[dict[str, Any]] = []
     for K in K_values:
         for seed in seeds:
             try:
                 cases.append(run_case(scenario, controller, K, seed, gains, duration))
             except (ValueError, FloatingPointError) as exc:
+                if stop_at_failure:
+                    return math.inf, cases
                 cases.append({"K": K, "seed": seed, "diverged": True, "error": str(exc)})
+            if stop_at_failure and (cases[-1]["diverged"] or cases[-1].get("capsized")):
+                return math.inf, cases
     return objective(cases, limits), cases
 
 

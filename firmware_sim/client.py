@@ -17,6 +17,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -54,18 +55,28 @@ class SimProcess:
         proc = self.process
         if proc.stderr is not None and proc.stderr.closed:
             return ""
-        if proc.poll() is None:
-            proc.terminate()
-            try:
-                proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout)
+        stop_process(proc, timeout, close=False)
         err = proc.stderr.read() if proc.stderr else ""
-        for stream in (proc.stdout, proc.stderr):
+        stop_process(proc)  # gone: closes its pipes
+        return err
+
+
+def stop_process(proc: subprocess.Popen[Any], timeout: float = 5.0, *, kill: bool = False,
+                 close: bool = True) -> None:
+    """Stop a child process: SIGTERM (SIGKILL at once with ``kill``), SIGKILL when it is
+    still there after ``timeout`` s; then (``close``) close its pipes. A child that has
+    exited already only has its pipes closed."""
+    if proc.poll() is None:
+        (proc.kill if kill else proc.terminate)()
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout)
+    if close:
+        for stream in (proc.stdin, proc.stdout, proc.stderr):
             if stream:
                 stream.close()
-        return err
 
 
 def _die_with_parent() -> None:

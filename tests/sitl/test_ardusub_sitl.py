@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from firmware_sim.client import stop_process
+
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[2]
@@ -72,14 +74,7 @@ def ardusub() -> Iterator[int]:
                 buf += os.read(proc.stdout.fileno(), 4096)
         yield port
     finally:
-        proc.terminate()
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
-        if proc.stdout:
-            proc.stdout.close()
+        stop_process(proc, 15.0)
 
 
 def test_daemon_starts_up_and_flies_on_ardusub_sitl(ardusub: int, tmp_path: Path) -> None:
@@ -168,8 +163,4 @@ def test_service_on_ardusub_sitl_through_its_routing(ardusub: int, tmp_path: Pat
         svc.send_signal(signal.SIGTERM)
         assert svc.wait(20) == 0
     finally:
-        if svc.poll() is None:
-            svc.kill()
-            svc.wait(5)
-        if svc.stderr:
-            svc.stderr.close()
+        stop_process(svc, kill=True)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from firmware_sim.client import stop_process
 from rovpilot.record import messages as m
 from rovpilot.record.reader import LogReader
 
@@ -48,12 +49,7 @@ def _daemon(*args: str) -> Iterator[subprocess.Popen[str]]:
             pytest.fail("the daemon never started flying")
         yield proc
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
-        for stream in (proc.stdout, proc.stderr):
-            if stream:
-                stream.close()
+        stop_process(proc, kill=True)
 
 
 def _free_udp_port() -> int:

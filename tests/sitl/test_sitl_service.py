@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from firmware_sim.client import stop_process
+
 pytestmark = pytest.mark.sitl
 
 
@@ -61,12 +63,7 @@ def _service(*args: str, env: dict[str, str] | None = None
     try:
         yield proc, _Lines(proc.stderr)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
-        for stream in (proc.stdout, proc.stderr):
-            if stream:
-                stream.close()
+        stop_process(proc, kill=True)
 
 
 def _mission_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
@@ -236,15 +233,7 @@ def test_mavproxy_uploads_and_starts_a_mission(start_sim, tmp_path: Path,
             out.wait_for("idle after mp.toml: abort", 10)  # MAVProxy showed it too
             assert proc.poll() is None  # the service stays up
         finally:
-            gcs.terminate()
-            try:
-                gcs.wait(10)
-            except subprocess.TimeoutExpired:
-                gcs.kill()
-                gcs.wait(5)
-            for stream in (gcs.stdin, gcs.stdout):
-                if stream:
-                    stream.close()
+            stop_process(gcs, 10.0)
         reason = next(line for line in out.lines if "mp_bad.toml:" in line)
         assert "speed" in reason, reason
         proc.send_signal(signal.SIGTERM)

@@ -238,3 +238,74 @@ def test_systemd_unit(tmp_path: Path) -> None:
     proc = subprocess.run([analyze, "verify", str(path)], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 0, proc.stderr
+
+
+# --- the start command's bad inputs ------------------------------------------------------------
+
+def test_start_command_refusals_are_acknowledged_with_a_reason(tmp_path: Path,
+                                                               line_mission) -> None:
+    """MAV_CMD_MISSION_START to the service: refused before the autopilot is heard, for a
+    non-integer index or code, an index out of range, a stale code; accepted once, then
+    a second start is temporarily rejected; pause while idle is denied. Each answered with
+    COMMAND_ACK and a STATUSTEXT naming why."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from rovpilot.daemon.service import Service
+    from rovpilot.daemon.settings import DaemonSettings
+    from rovpilot.daemon.vehicle_link import VehicleLink
+    from rovpilot.link.transport import encode_frame
+
+    missions = tmp_path / "missions"
+    missions.mkdir()
+    (missions / "line.toml").write_text(line_mission())
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    try:
+        link = VehicleLink(f"tcp:127.0.0.1:{srv.getsockname()[1]}", time.monotonic)
+        peer, _ = srv.accept()
+        peer.settimeout(2.0)
+        svc = Service(DaemonSettings(), ServiceSettings(mission_dir=str(missions),
+                                                        log_dir=str(tmp_path / "logs")), link)
+        gcs = mavlink.MAVLink(None, srcSystem=250, srcComponent=190)
+        autopilot = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+
+        def feed(msg: object, sender: object = gcs) -> None:
+            (parsed,) = mavlink.MAVLink(None).parse_buffer(encode_frame(msg, sender))
+            svc._on_message(parsed, time.monotonic())
+
+        def answer() -> tuple[int, str]:
+            got: list[object] = []
+            deadline = time.monotonic() + 2.0
+            while time.monotonic() < deadline and not any(
+                    m.get_type() == "COMMAND_ACK" for m in got):
+                got += mavlink.MAVLink(None).parse_buffer(peer.recv(65536)) or []
+            ack = next(m for m in got if m.get_type() == "COMMAND_ACK")
+            texts = "".join(m.text for m in got if m.get_type() == "STATUSTEXT")
+            return int(ack.result), texts
+
+        def start(index: float, code: float) -> tuple[int, str]:
+            feed(mavlink.MAVLink_command_long_message(255, 191, 300, 0, index, code,
+                                                      0, 0, 0, 0, 0))
+            return answer()
+
+        code = name_code("line.toml")
+        assert start(0, code) == (1, "rovpilot: no autopilot heartbeat yet")
+        feed(mavlink.MAVLink_heartbeat_message(12, 3, 0, 0, 3, 3), autopilot)
+        result, text = start(0.5, code)
+        assert result == 2 and "must be integers" in text
+        result, text = start(3, code)
+        assert result == 2 and "out of range" in text
+        result, text = start(0, name_code("other.toml"))
+        assert result == 2 and "not the one asked for" in text
+        assert svc.start_request is None
+        assert start(0, code) == (0, "rovpilot: starting line.toml")
+        assert svc.start_request is not None and svc.start_request.name == "line.toml"
+        result, text = start(0, code)
+        assert result == 1 and "already pending" in text
+        feed(mavlink.MAVLink_command_long_message(255, 191, 193, 0, 0, 0, 0, 0, 0, 0, 0))
+        assert answer() == (2, "rovpilot: idle: no mission is flying")
+        peer.close()
+        link.close()
+    finally:
+        srv.close()

@@ -8,6 +8,7 @@ import sys
 
 from rovpilot.cli.common import UserError, check_output_dir, check_output_file
 from rovpilot.cli.runs import resolve_runs
+from rovpilot.exceptions import ExitCode
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
                 keep_series=plot_dir is not None or report is not None)
         except (AnalysisError, LogReadError) as exc:
             print(f"rovpilot analyze: {exc}", file=sys.stderr)
-            return 1
+            return ExitCode.FAILED
         if plot_dir is not None:
             from rovpilot.analysis.plots import write_plots
 
@@ -83,4 +84,4 @@ def run(args: argparse.Namespace) -> int:
                 print()
     if args.json:
         print(json.dumps(json_safe(results[0] if len(runs) == 1 else results)))
-    return 0
+    return ExitCode.OK

@@ -10,6 +10,7 @@ import sys
 from typing import Any
 
 from rovpilot.cli.common import nonnegative_float, positive_int
+from rovpilot.exceptions import ExitCode
 
 #: Key suffixes of benchmark results and the unit they are printed with.
 _UNITS: tuple[tuple[str, str], ...] = (
@@ -85,4 +86,4 @@ def run(args: argparse.Namespace) -> int:
         width = max((len(k) for k in result), default=0)
         for key, value in result.items():
             print(f"{key:<{width}}  {format_value(key, value)}")
-    return 0
+    return ExitCode.OK

@@ -17,6 +17,7 @@ from rovpilot.cli.common import (
     positive_int,
 )
 from rovpilot.cli.engine import add_engine_arguments, engine_text, run_on_engine
+from rovpilot.exceptions import ExitCode
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -70,13 +71,13 @@ def run(args: argparse.Namespace) -> int:
         scenario = get_scenario(args.scenario)
     except ValueError as exc:
         print(f"rovpilot compare: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     controllers = tuple(args.controllers or scenario.controllers)
     unknown = [c for c in controllers if c not in ALL_CONTROLLERS]
     if unknown:
         print(f"rovpilot compare: unknown controllers {unknown}; known: "
               f"{', '.join(ALL_CONTROLLERS)}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     gains = args.gains or _scenario_gains(scenario.default_gains)
     Ks = tuple(args.K or scenario.K_values)
     seeds = tuple(args.seeds or scenario.seeds)
@@ -140,4 +141,4 @@ def run(args: argparse.Namespace) -> int:
         if checks:
             print(report.bar_text(checks))
         print(f"wall time {wall:.1f} s on {engine_text(args)}")
-    return 1 if (args.strict and missed) else 0
+    return ExitCode.FAILED if (args.strict and missed) else ExitCode.OK

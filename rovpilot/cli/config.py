@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rovpilot.exceptions import ExitCode
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``config`` with ``check`` and ``example``."""
@@ -50,12 +52,12 @@ def run_check(args: argparse.Namespace) -> int:
         config = load_config(args.file)
     except ConfigError as exc:
         print(exc, file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     d, s = config.daemon, config.service
     print(f"ok   {args.file}: {d.rate_hz:g} Hz, system {d.system_id}/{d.component_id}, "
           f"anchor {d.anchor}, on failsafe {d.on_failsafe}; connect "
           f"{s.connect or '(built-in firmware_sim)'}, missions {s.missions}, logs {s.logs}")
-    return 0
+    return ExitCode.OK
 
 
 def run_keygen(args: argparse.Namespace) -> int:
@@ -109,8 +111,8 @@ def run_systemd(args: argparse.Namespace) -> int:
         print(unit_text(str(Path(program).absolute()), args.user, args.config), end="")
     except ValueError as exc:
         print(f"rovpilot config systemd: {exc}", file=sys.stderr)
-        return 2
-    return 0
+        return ExitCode.USAGE
+    return ExitCode.OK
 
 
 def run_example(args: argparse.Namespace) -> int:
@@ -118,4 +120,4 @@ def run_example(args: argparse.Namespace) -> int:
     from rovpilot.daemon.settings import EXAMPLE
 
     print(EXAMPLE, end="")
-    return 0
+    return ExitCode.OK

@@ -81,4 +81,4 @@ def run(args: argparse.Namespace) -> int:
             print(f"{r.name:<{width}}  {'pass' if r.ok else 'FAIL'}  {r.detail}")
         print("all checks passed" if ok else
               f"{sum(not r.ok for r in results)} of {len(results)} checks failed")
-    return 0 if ok else ExitCode.STARTUP
+    return ExitCode.OK if ok else ExitCode.STARTUP

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from rovpilot.cli.common import positive_float
+from rovpilot.exceptions import ExitCode
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -80,17 +81,17 @@ def run(args: argparse.Namespace) -> int:
     output = Path(args.output)
     if output.exists() and not args.force:
         print(f"rovpilot identify: {output} exists (use --force)", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     if args.mass is not None and not args.mass > 0.0:
         print("rovpilot identify: --mass must be > 0", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     if bool(args.connect) == bool(args.log):
         print("rovpilot identify: give a flight log or --connect URL (one of them)",
               file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     if args.connect and not args.thrust_fraction <= 1.0:
         print("rovpilot identify: --thrust-fraction must be in (0, 1]", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     logs = list(args.log)
     if args.connect:
         code, logs = _fly(args, output)
@@ -102,12 +103,12 @@ def run(args: argparse.Namespace) -> int:
                          args.fit_geometry)
     except (IdentDataError, LogReadError, RovpilotError, OSError, ValueError) as exc:
         print(f"rovpilot identify: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     print("\n".join(report(ident)))
     if not ident.trusted:
         print(f"rovpilot identify: not writing {output}: the fit cannot be trusted",
               file=sys.stderr)
-        return 1
+        return ExitCode.FAILED
     command = shlex.join(["rovpilot", "identify", *logs, "--vehicle", args.vehicle,
                           "--output", args.output,
                           *(["--mass", str(args.mass)] if args.mass is not None else []),
@@ -116,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     vehicle_path, gains_path = write_preset(ident, output, command)
     print(f"wrote {vehicle_path} and {gains_path}; fly it with --vehicle {vehicle_path} "
           f"--gains {gains_path}")
-    return 0
+    return ExitCode.OK
 
 
 def _fly(args: argparse.Namespace, output: Path) -> tuple[int, list[str]]:
@@ -126,7 +127,6 @@ def _fly(args: argparse.Namespace, output: Path) -> tuple[int, list[str]]:
 
     from rovpilot.cli.flight_args import open_link
     from rovpilot.cli.run import _install_signals
-    from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.settings import find_config, load_config
     from rovpilot.exceptions import ConfigError, RovpilotError
     from rovpilot.files import child_path
@@ -176,4 +176,4 @@ def _fly(args: argparse.Namespace, output: Path) -> tuple[int, list[str]]:
     if summary.exit_code != ExitCode.COMPLETED:
         say("not fitting: the identification flight did not complete")
         return int(summary.exit_code), []
-    return 0, [str(p) for p in flight.paths]
+    return int(ExitCode.OK), [str(p) for p in flight.paths]

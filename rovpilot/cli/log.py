@@ -8,6 +8,8 @@ import argparse
 import json
 import sys
 
+from rovpilot.exceptions import ExitCode
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("log", help="inspect and verify MCAP logs")
@@ -59,7 +61,7 @@ def run_check(args: argparse.Namespace) -> int:
         paths = expand_run(_newest_runs(args.paths))
     except LogReadError as exc:
         print(f"rovpilot log check: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     reports = [check_file(p, deep=args.deep) for p in paths]
     ok = all(r.ok for r in reports)
     if args.json:
@@ -69,7 +71,7 @@ def run_check(args: argparse.Namespace) -> int:
             print(f"{r.path}: {'OK' if r.ok else 'FAILED'}")
             for f in r.findings:
                 print(f"  {f.level:7s} {f.text}")
-    return 0 if ok else 1
+    return ExitCode.OK if ok else ExitCode.FAILED
 
 
 def run_info(args: argparse.Namespace) -> int:
@@ -81,7 +83,7 @@ def run_info(args: argparse.Namespace) -> int:
         reader = LogReader(files)
     except LogReadError as exc:
         print(f"rovpilot log info: {exc}", file=sys.stderr)
-        return 1
+        return ExitCode.FAILED
     status = 0
     for path in reader.paths:
         summary = reader.summary(path)

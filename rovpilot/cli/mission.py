@@ -8,6 +8,7 @@ import sys
 from typing import Any
 
 from rovpilot.cli.common import check_output_file, hms, number, plural
+from rovpilot.exceptions import ExitCode
 
 
 def register(subparsers: Any) -> None:
@@ -92,7 +93,7 @@ def run_validate(args: argparse.Namespace) -> int:
         trajectory = mission.trajectory
         print(f"ok   {path}: {mission.name!r}, {plural(len(mission.segments), 'segment')}, "
               f"{_duration(trajectory.duration)}, {plural(len(mission.warnings), 'warning')}")
-    return 1 if failed else 0
+    return ExitCode.FAILED if failed else ExitCode.OK
 
 
 def _duration(seconds: float) -> str:
@@ -101,11 +102,12 @@ def _duration(seconds: float) -> str:
 
 def run_show(args: argparse.Namespace) -> int:
     from rovpilot.mission.feasibility import describe_limits, speed_limits
+    from rovpilot.mission.summary import segment_rows
     from rovpilot.vehicle.loader import load_preset
 
     mission = _load(args.file, args.strict)
     if mission is None:
-        return 2
+        return ExitCode.USAGE
     trajectory = mission.trajectory
     tank = mission.tank
     print(f"mission  {mission.name}  ({mission.source})")
@@ -124,7 +126,7 @@ def run_show(args: argparse.Namespace) -> int:
              f"{'speed m/s':>11}{'cruise s':>10}"
     print(header)
     print("-" * len(header))
-    for row in _summary(trajectory):
+    for row in segment_rows(trajectory):
         print(f"{row['field']:<24}{row['kind']:<10}{row['spans']:>7}{row['length']:>11.2f}"
               f"{row['time']:>11.1f}{row['speed']:>11}{row['cruise']:>10.1f}")
     if args.spans:
@@ -145,7 +147,7 @@ def run_show(args: argparse.Namespace) -> int:
         print(f"note: {note}")
     if not mission.warnings:
         print("feasibility: every segment within the vehicle's steady speeds")
-    return 0
+    return ExitCode.OK
 
 
 def _clarify(item: object) -> str:
@@ -160,77 +162,15 @@ def _deg(rad: float) -> float:
     return math.degrees(rad)
 
 
-def _summary(trajectory: Any) -> list[dict[str, Any]]:
-    """One row per mission segment (top-level field) aggregating its spans."""
-    rows: dict[str, dict[str, Any]] = {}
-    for span in trajectory.segment_spans():
-        top = span.field.split(".")[0]
-        row = rows.setdefault(top, {"field": top, "kind": "", "spans": 0, "length": 0.0,
-                                    "time": 0.0, "speeds": set(), "cruise": 0.0})
-        if not row["kind"] or row["kind"] == "align":
-            row["kind"] = span.kind if span.field == top else "repeat"
-        row["spans"] += 1
-        row["length"] += span.length
-        row["time"] += span.end - span.start
-        row["cruise"] += span.cruise_end - span.cruise_start
-        if span.speed > 0.0:
-            row["speeds"].add(span.speed)
-    for row in rows.values():
-        speeds = sorted(row.pop("speeds"))
-        row["speed"] = "/".join(f"{v:g}" for v in speeds) if speeds else "-"
-        if row["kind"] in ("pass", "transit", "step"):
-            row["kind"] = "wall_run"
-    return list(rows.values())
-
-
 def run_plot(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-    from matplotlib.patches import Rectangle
-
-    from rovpilot.typedefs import Reference
+    from rovpilot.analysis.mission_plot import plot_mission
 
     output = check_output_file(args.output, "-o", ("png", "pdf", "svg"))
     mission = _load(args.file, False)
     if mission is None:
-        return 2
-    trajectory = mission.trajectory
-    times = np.linspace(0.0, trajectory.duration, max(2, args.points))
-    points = np.empty((len(times), 3))
-    reference = Reference()
-    for i, t in enumerate(times):
-        points[i] = trajectory.sample(float(t), reference).eta[:3]
-    tank = mission.tank
-    fig, (top, side) = plt.subplots(1, 2, figsize=(12, 5.5))
-    top.add_patch(Rectangle((0, 0), tank.width, tank.length, fill=False, lw=1.5))
-    top.plot(points[:, 1], points[:, 0], lw=0.8)
-    # the start is a wide ring drawn over the end's small square: both stay visible when
-    # the path closes on itself
-    top.plot(points[-1, 1], points[-1, 0], "s", color="tab:red", ms=5, label="end", zorder=3)
-    top.plot(points[0, 1], points[0, 0], "o", mfc="none", mec="tab:green", mew=2, ms=12,
-             label="start", zorder=4)
-    top.set(xlabel="y east (m)", ylabel="x north (m)", title="top view", aspect="equal",
-            xlim=(-0.5, tank.width + 0.5), ylim=(-0.5, tank.length + 0.5))
-    top.legend(loc="best")
-    side.add_patch(Rectangle((0, 0), tank.length, tank.depth, fill=False, lw=1.5))
-    side.plot(points[:, 0], points[:, 2], lw=0.8)
-    side.plot(points[-1, 0], points[-1, 2], "s", color="tab:red", ms=5, zorder=3)
-    side.plot(points[0, 0], points[0, 2], "o", mfc="none", mec="tab:green", mew=2, ms=12,
-              zorder=4)
-    side.set(xlabel="x north (m)", ylabel="z depth (m)", title="side view",
-             xlim=(-0.5, tank.length + 0.5), ylim=(tank.depth + 0.5, -0.5))
-    if tank.length / tank.depth < 12:
-        side.set_aspect("equal")
-    fig.suptitle(f"{mission.name} ({tank.name} {tank.length:g} x {tank.width:g} x "
-                 f"{tank.depth:g} m, {_duration(trajectory.duration)})")
-    fig.tight_layout()
-    fig.savefig(output, dpi=110)
-    plt.close(fig)
-    print(f"wrote {output}")
-    return 0
+        return ExitCode.USAGE
+    print(f"wrote {plot_mission(mission, output, args.points)}")
+    return ExitCode.OK
 
 
 def _origin(text: str) -> tuple[float, float] | None:
@@ -251,19 +191,19 @@ def run_export(args: argparse.Namespace) -> int:
     if origin is None:
         print(f"error: --origin: {args.origin!r} is not LAT,LON (two numbers, degrees)",
               file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     output = check_output_file(args.output, "-o", ("plan",))
     mission = _load(args.file, False)
     if mission is None:
-        return 2
+        return ExitCode.USAGE
     try:
         plan = qgc_plan(mission, origin, args.heading)
     except ValueError as exc:
         print(f"error: --origin/--heading: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     output.write_text(json.dumps(plan, indent=2) + "\n", encoding="utf-8")
     print(f"wrote {output}: {plural(len(plan['mission']['items']), 'waypoint')}")
-    return 0
+    return ExitCode.OK
 
 
 def run_schema(args: argparse.Namespace) -> int:
@@ -272,4 +212,4 @@ def run_schema(args: argparse.Namespace) -> int:
     from rovpilot.mission.schema import json_schema
 
     print(json.dumps(json_schema(), indent=2))
-    return 0
+    return ExitCode.OK

@@ -72,14 +72,14 @@ def run(args: argparse.Namespace) -> int:
     action = args.mission_command
     if action == "upload" and not Path(args.file).is_file():
         print(f"rovpilot mission upload: {args.file}: no such file", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     from rovpilot.link.signing import SigningKeyError, load_key_file
 
     try:
         key = load_key_file(args.signing_key) if args.signing_key else None
     except SigningKeyError as exc:
         print(f"rovpilot mission {action}: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     try:
         client = remote.RemoteDaemon(args.connect, system_id=args.system_id,
                                      target_system=args.target_system,
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
                                      timeout=args.timeout, signing_key=key)
     except (OSError, ValueError) as exc:
         print(f"rovpilot mission {action}: {args.connect}: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     with client:
         if action == "upload":
             answer = client.upload(Path(args.file), args.name)
@@ -119,5 +119,5 @@ def run(args: argparse.Namespace) -> int:
     if hint is not None:
         print(hint)
     if answer.ok:
-        return 0
+        return ExitCode.OK
     return ExitCode.NO_ANSWER if answer.timed_out else ExitCode.FAILED

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rovpilot.exceptions import ExitCode
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``replay`` sub-command."""
@@ -33,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
         result = replay(args.log, args.controller, args.gains, args.vehicle)
     except (ReplayError, LogReadError, RovpilotError, OSError) as exc:
         print(f"rovpilot replay: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     if args.json:
         print(json.dumps(result.summary()))
     else:
@@ -45,4 +47,4 @@ def run(args: argparse.Namespace) -> int:
             f"{v:.2f}" for v in result.mean_abs_us))
         if result.first_difference_t is not None:
             print(f"first difference at t = {result.first_difference_t:.3f} s")
-    return 0 if result.identical_steps == result.steps else 1
+    return ExitCode.OK if result.identical_steps == result.steps else ExitCode.FAILED

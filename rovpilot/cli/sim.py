@@ -22,6 +22,7 @@ from rovpilot.cli.common import (
     vehicle_time_bar,
 )
 from rovpilot.cli.flight_args import add_flight_arguments, default_log
+from rovpilot.exceptions import ExitCode
 
 #: Runs up to this long (s of vehicle time) record every control step by default.
 FULL_RATE_UP_TO_S = 2 * 3600.0
@@ -114,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
         mission = load_mission(args.mission, strict=args.strict)
     except MissionError as exc:
         print(exc, file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     for warning in mission.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     duration = args.duration if args.duration is not None else \
@@ -197,7 +198,7 @@ def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, durati
         print(f"FAILED: diverged at t = {flight.run.diverged_at:.2f} s", file=sys.stderr)
     failed = flight.collision is not None or (flight.run is not None and flight.run.diverged)
     if not flight.log_paths:
-        return 1 if failed else 0
+        return ExitCode.FAILED if failed else ExitCode.OK
     if keep:
         size = megabytes(flight.log_paths)
         hours = max(flight.duration, 1e-9) / 3600.0
@@ -209,4 +210,4 @@ def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, durati
         print(f"warning: the recorder dropped {flight.dropped} samples", file=sys.stderr)
     result, _ = analyze_run(flight.log_paths, progress=False)
     print(json.dumps(json_safe(result)) if args.json else format_table(result))
-    return 1 if failed else 0
+    return ExitCode.FAILED if failed else ExitCode.OK

@@ -23,6 +23,7 @@ from rovpilot.cli.common import (
     positive_int,
 )
 from rovpilot.cli.engine import add_engine_arguments, open_engine
+from rovpilot.exceptions import ExitCode
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -160,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
         scenario = get_scenario(args.scenario)
     except ValueError as exc:
         print(f"rovpilot tune: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.USAGE
     controllers = tuple(args.controllers or CONTROLLER_NAMES)
     unknown = [c for c in controllers if c not in CONTROLLER_NAMES]
     if unknown:
@@ -216,4 +217,4 @@ def run(args: argparse.Namespace) -> int:
         print(f"{r.controller:7s} {r.evaluations:4d} evaluations  tuning {r.start_score:9.3f} "
               f"-> {r.best_score:9.3f}   held-out {h0.text()} -> {h1.text()}")
     print(f"wrote {out_path} in {wall:.0f} s; use it with --gains {out_path}")
-    return 0
+    return ExitCode.OK

@@ -15,9 +15,9 @@ import math
 
 import numba
 import numpy as np
-from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from rovpilot.typedefs import FloatArray
+
 _N = 4
 
 

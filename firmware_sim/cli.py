@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from firmware_sim.options import DEFAULT_ENDPOINT, SimOptions
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -13,7 +14,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"tcpin:HOST:PORT (default {DEFAULT_ENDPOINT}; port 0 = any), "
                              "udpin:HOST:PORT, udpout:HOST:PORT, pty, serial:DEV[:BAUD]; "
                              "repeat for several")
-    parser.add_argument("--vehicle", default="paper-rov", help="vehicle preset or TOML file")
+    parser.add_argument("--vehicle", default=DEFAULT_VEHICLE, help="vehicle preset or TOML file")
     parser.add_argument("--mismatch", action="store_true",
                         help="fly the vehicle changed so that no preset matches it (mass "
                              "+20 %%, net buoyancy +5 N, CG 2 cm lower, damping +30 %%, "

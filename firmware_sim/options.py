@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+
 DEFAULT_ENDPOINT = "tcpin:127.0.0.1:5760"
 
 
@@ -12,7 +14,7 @@ class SimOptions:
     """Command-line options of firmware_sim."""
 
     endpoints: list[str] = field(default_factory=lambda: [DEFAULT_ENDPOINT])
-    vehicle: str = "paper-rov"
+    vehicle: str = DEFAULT_VEHICLE
     mismatch: bool = False  # fly the vehicle changed as in firmware_sim.mismatch
     seed: int = 0
     world: str | None = None

@@ -8,12 +8,14 @@ import argparse
 import time
 from typing import Any
 
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``rovpilot bench lockstep``."""
     parser.add_argument("--steps", type=int, default=5000,
                         help="control periods timed (default 5000 = 100 s of sim time)")
-    parser.add_argument("--vehicle", default="paper-rov", help="vehicle preset or TOML file")
+    parser.add_argument("--vehicle", default=DEFAULT_VEHICLE, help="vehicle preset or TOML file")
     parser.add_argument("--client", choices=("minimal", "pymavlink"), default="minimal",
                         help="minimal: frames scanned by header, only SYSTEM_TIME decoded "
                              "(default); pymavlink: every message decoded by pymavlink")

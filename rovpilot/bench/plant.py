@@ -8,10 +8,12 @@ from typing import Any
 
 import numpy as np
 
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``rovpilot bench plant``."""
-    parser.add_argument("--vehicle", default="paper-rov", help="vehicle preset or TOML file")
+    parser.add_argument("--vehicle", default=DEFAULT_VEHICLE, help="vehicle preset or TOML file")
     parser.add_argument("--steps", type=int, default=200_000,
                         help="steps timed for the compiled plant (default 200000)")
     parser.add_argument("--reference-steps", type=int, default=2_000,

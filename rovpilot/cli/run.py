@@ -19,6 +19,7 @@ from typing import Any
 
 from rovpilot.cli.common import positive_float
 from rovpilot.cli.flight_args import add_flight_arguments, default_log, open_link
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -208,7 +209,7 @@ def _idle(args: argparse.Namespace, config: Any, stack: contextlib.ExitStack) ->
         tank = cabin()
         url = _start_builtin(args, world_text(tank, (tank.length / 2, tank.width / 2, 2.0),
                                               0.0), Path(stack.enter_context(_tempdir())),
-                             config.service.vehicle or "paper-rov", False, None, stack, say)
+                             config.service.vehicle or DEFAULT_VEHICLE, False, None, stack, say)
         if url is None:
             return ExitCode.STARTUP
     d = config.daemon

@@ -16,7 +16,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 ARMED_FLAG = mavlink.MAV_MODE_FLAG_SAFETY_ARMED  # 128
-ARDUSUB_MODE_SURFACE = 9
+ARDUSUB_MODE_SURFACE = mavlink.SUB_MODE_SURFACE
 #: ArduSub's custom_mode names (the ones a failsafe or an operator switches to).
 ARDUSUB_MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED",
                  7: "CIRCLE", 9: "SURFACE", 16: "POSHOLD", 19: "MANUAL", 20: "MOTOR_DETECT",

@@ -43,13 +43,16 @@ from rovpilot.daemon.vehicle_link import (
     VehicleLink,
 )
 from rovpilot.exceptions import RovpilotError
+from rovpilot.ftp.protocol import Op
 from rovpilot.mission import MissionError
 
-SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6
+SEVERITY_CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
+SEVERITY_WARNING = mavlink.MAV_SEVERITY_WARNING
+SEVERITY_INFO = mavlink.MAV_SEVERITY_INFO
 _STATUS_EVERY_S = 5.0  # s between systemd STATUS updates while flying
 #: FTP opcodes that change the library or finish an upload (validation): refused in flight
-_CHANGING_OPS = frozenset({1, 6, 7, 8, 11, 13})  # Terminate, Create, Write, Remove, OpenWO,
-#                                                  Rename (rovpilot.ftp.protocol.Op)
+_CHANGING_OPS = frozenset({Op.TERMINATE_SESSION, Op.CREATE_FILE, Op.WRITE_FILE, Op.REMOVE_FILE,
+                           Op.OPEN_FILE_WO, Op.RENAME})
 
 
 #: A one-hold mission validated once at start: the validator's first call loads the mission

@@ -23,6 +23,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from rovpilot.ftp.paths import PathRefused, is_mission_name, is_root, mission_name
 from rovpilot.ftp.protocol import (
     MAX_DATA,
@@ -39,9 +41,9 @@ Validator = Callable[[str, bytes], "str | None"]
 Sender = tuple[int, int]
 Authoriser = Callable[[Sender], "str | None"]  # None: allowed; else the refusal's reason
 
-SEVERITY_ERROR = 3  # MAV_SEVERITY values for notices
-SEVERITY_WARNING = 4
-SEVERITY_INFO = 6
+SEVERITY_ERROR = mavlink.MAV_SEVERITY_ERROR  # severities of the notices
+SEVERITY_WARNING = mavlink.MAV_SEVERITY_WARNING
+SEVERITY_INFO = mavlink.MAV_SEVERITY_INFO
 STAGING_DIR = ".incoming"
 MAX_NOTICE_LINES = 5  # a validator's report is cut to this many notices
 _CACHE_PER_SENDER = 32  # replies kept per sender for repeated requests

@@ -21,7 +21,7 @@ from rovpilot.mission.locate import LineLocator
 from rovpilot.mission.parse import DocumentChecker, build_segments, resolve_defaults, short_repr
 from rovpilot.mission.schema import FORMAT_VERSION, TABLES
 from rovpilot.mission.validate import check_geometry
-from rovpilot.vehicle.loader import toml_error_line
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE, toml_error_line
 from rovpilot.world import Tank, named_tank
 
 
@@ -88,7 +88,7 @@ class _Loader:
             doc = {**doc, "format": FORMAT_VERSION}
         checked = self.checker.table(doc, TABLES["mission"], "") or {}
         self.fail_if_any()
-        vehicle = checked.get("vehicle", "paper-rov")
+        vehicle = checked.get("vehicle", DEFAULT_VEHICLE)
         params = self.vehicle(vehicle)
         tank = self.tank(checked.get("tank", {}))
         start = checked["start"]

@@ -17,15 +17,17 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from rovpilot.typedefs import Reference
 
 EARTH_RADIUS_M = 6378137.0  # WGS-84 equatorial radius
 ARC_STEP_M = 0.5  # most distance between two points along an arc
 SAME_POINT_M = 0.01  # a point this close to the previous one is left out (turns, holds)
-MAV_CMD_NAV_WAYPOINT = 16
-MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_TYPE_SUBMARINE = 12
+MAV_CMD_NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
+MAV_FRAME_GLOBAL_RELATIVE_ALT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+MAV_AUTOPILOT_ARDUPILOTMEGA = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+MAV_TYPE_SUBMARINE = mavlink.MAV_TYPE_SUBMARINE
 
 
 def path_points(trajectory: Any) -> list[tuple[float, float, float]]:

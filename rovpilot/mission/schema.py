@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rovpilot.mission.limits import MAX_COUNT, MAX_DURATION_S
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE
 
 FORMAT_VERSION = 1
 
@@ -234,7 +235,7 @@ TABLES: dict[str, TableSpec] = {
                    minimum=FORMAT_VERSION, maximum=FORMAT_VERSION, required=True),
          FieldSpec("name", "string", "mission name", required=True),
          FieldSpec("description", "string", "free text"),
-         FieldSpec("vehicle", "string", "vehicle preset name", default="paper-rov"),
+         FieldSpec("vehicle", "string", "vehicle preset name", default=DEFAULT_VEHICLE),
          FieldSpec("origin", "table", "the named origin of the local NED frame",
                    table="origin"),
          FieldSpec("tank", "table", "the tank (default: the breeding cabin)", table="tank"),

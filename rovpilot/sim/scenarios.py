@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from rovpilot.sim.reference import Helix
+from rovpilot.vehicle.loader import DEFAULT_VEHICLE
 
 PAPER_TABLE2: dict[str, dict[str, tuple[float, float, float]]] = {
     "mdsmac": {"mse": (0.205, 0.063, 0.008), "mae": (0.269, 0.239, 0.087)},
@@ -72,7 +73,7 @@ class Scenario:
     actuation: str = "ideal"
     controllers: tuple[str, ...] = ("mdsmac", "atsmc", "ntsmc", "smc", "pid")
     gains_override: dict[str, str] = field(default_factory=dict)
-    vehicle: str = "paper-rov"
+    vehicle: str = DEFAULT_VEHICLE
     bar: bool = True
     monitor_every: int = 0
     default_gains: str = "default"

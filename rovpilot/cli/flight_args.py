@@ -44,27 +44,17 @@ def default_log(mission_name: str, controller: str, seed: int, suffix: str = "")
 
 
 def open_link(url: str, settings: Any, command: str) -> Any:
-    """The daemon's ``VehicleLink`` to ``url`` with ``settings``' ids and signing key, or
+    """The daemon's ``VehicleLink`` to ``url`` (``rovpilot.app.connect.open_link``), or
     an ``ExitCode`` after one line on stderr (``rovpilot COMMAND: ...``): ``USAGE`` for a
     signing key file that is unreadable, not a key or readable by others (the file and
     why), ``STARTUP`` when the connection cannot be opened."""
     import sys
 
-    from rovpilot.daemon.vehicle_link import VehicleLink
-    from rovpilot.exceptions import ExitCode
-    from rovpilot.link.signing import SigningKeyError, load_key_file
+    from rovpilot.app.connect import open_link as open_vehicle_link
+    from rovpilot.app.errors import LaunchError
 
     try:
-        key = load_key_file(Path(settings.signing_key_file).expanduser()) \
-            if settings.signing_key_file else None
-    except SigningKeyError as exc:
+        return open_vehicle_link(url, settings)
+    except LaunchError as exc:
         print(f"rovpilot {command}: {exc}", file=sys.stderr)
-        return ExitCode.USAGE
-    try:
-        return VehicleLink(url, time.monotonic, system_id=settings.system_id,
-                           component_id=settings.component_id, signing_key=key,
-                           signing_state_file=settings.signing_state_path,
-                           announce_as_vehicle=settings.announce_as_vehicle)
-    except (ConnectionError, OSError, ValueError) as exc:
-        print(f"rovpilot {command}: {exc}", file=sys.stderr)
-        return ExitCode.STARTUP
+        return exc.code

@@ -156,8 +156,8 @@ def _fly(args: argparse.Namespace, output: Path) -> tuple[int, list[str]]:
     settings = config.daemon
     say(f"connecting to {args.connect} as {settings.system_id}/{settings.component_id}")
     link = open_link(args.connect, settings, "identify")
-    if link is None:
-        return int(ExitCode.STARTUP), []
+    if isinstance(link, ExitCode):  # a bad key file (2) or no connection (3), said
+        return int(link), []
     with contextlib.ExitStack() as stack:
         stack.callback(link.close)
         try:

@@ -17,9 +17,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from rovpilot.app.mission_flight import MissionRun
 from rovpilot.cli.common import positive_float
-from rovpilot.cli.flight_args import add_flight_arguments, default_log, open_link
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+from rovpilot.cli.flight_args import add_flight_arguments, default_log
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -95,7 +95,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Validate, start up, fly, stop safely, analyse (or, with ``--idle``, the service)."""
     import dataclasses
-    import json
 
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.settings import find_config, load_config
@@ -153,93 +152,30 @@ def run(args: argparse.Namespace) -> int:
     except (ConfigError, ValueError) as exc:
         print(f"rovpilot run: {exc}", file=sys.stderr)
         return ExitCode.USAGE
-    args.controller = config.service.controller
-    args.gains = config.service.gains or None
-    args.vehicle = config.service.vehicle or None
-    args.connect = config.service.connect or None
     log = None if args.log == "none" else Path(args.log) if args.log else default_log(
-        mission.name, args.controller, args.seed, "-run")
+        mission.name, config.service.controller, args.seed, "-run")
     with contextlib.ExitStack() as stack:
-        return _fly(args, mission, params, config.daemon, log, builtin, stack, json)
-
-
-def _start_builtin(args: argparse.Namespace, world: str, world_dir: Path, vehicle: str,
-                   lockstep: bool, truth_dir: Path | None, stack: contextlib.ExitStack,
-                   say: Any) -> str | None:
-    """Start firmware_sim as a child (stopped by ``stack``) with ``world``; its URL, or
-    None (said) when it did not start."""
-    from firmware_sim.client import start_in_world
-
-    try:
-        child = start_in_world(world, world_dir, vehicle=vehicle, seed=args.seed,
-                              lockstep=lockstep, speedup=args.speedup, truth_dir=truth_dir)
-    except (RuntimeError, TimeoutError) as exc:
-        print(f"rovpilot run: the built-in firmware_sim did not start: {exc}", file=sys.stderr)
-        return None
-    stack.callback(child.stop)
-    say(f"firmware_sim started (pid {child.process.pid}, " + (
-        "lockstep" if lockstep else f"real time x{args.speedup:g}") + ")")
-    return f"tcp:127.0.0.1:{child.tcp_port}"
+        return _fly(args, MissionRun(
+            mission, params, config.daemon, config.service.controller,
+            config.service.gains or None, config.service.vehicle or None,
+            config.service.connect or None, log, seed=args.seed, lockstep=args.lockstep,
+            realtime=args.realtime, speedup=args.speedup, live_port=args.live,
+            duration=args.duration), stack)
 
 
 def _idle(args: argparse.Namespace, config: Any, stack: contextlib.ExitStack) -> int:
     """The service: idle, serve the library, fly what is started, until SIGTERM."""
     import json
 
-    from rovpilot.control.gains import load_preset_tables
-    from rovpilot.daemon.builtin import world_text
-    from rovpilot.daemon.exceptions import ExitCode
-    from rovpilot.daemon.notify import Notifier
-    from rovpilot.daemon.service import Service
-    from rovpilot.exceptions import RovpilotError
-    from rovpilot.vehicle import load_vehicle
-    from rovpilot.world import cabin
+    from rovpilot.app.errors import LaunchError
+    from rovpilot.app.service_launch import start_service
 
-    say = _printer(args.json)
-    try:  # a vehicle or gain file that does not load is refused now, not at the first start
-        if config.service.vehicle:
-            load_vehicle(config.service.vehicle)
-        if config.service.gains:
-            load_preset_tables(config.service.gains)
-    except (RovpilotError, ValueError, OSError) as exc:
-        print(f"rovpilot run: {exc}", file=sys.stderr)
-        return ExitCode.USAGE
-    url = config.service.connect
-    if not url:
-        tank = cabin()
-        url = _start_builtin(args, world_text(tank, (tank.length / 2, tank.width / 2, 2.0),
-                                              0.0), Path(stack.enter_context(_tempdir())),
-                             config.service.vehicle or DEFAULT_VEHICLE, False, None, stack, say)
-        if url is None:
-            return ExitCode.STARTUP
-    d = config.daemon
-    link = open_link(url, d, "run")
-    if isinstance(link, ExitCode):  # a bad key file (2) or no connection (3), said
-        return link
-    stack.callback(link.close)
-    notifier = Notifier()
-    stack.callback(notifier.close)
-    tap = None
-    if config.service.web_port >= 0:
-        from rovpilot.web import LiveTap
-
-        tap = LiveTap()
     try:
-        service = Service(d, config.service, link, say=say, notifier=notifier, live=tap)
-    except OSError as exc:
+        service = start_service(config, stack, seed=args.seed, speedup=args.speedup,
+                                say=_printer(args.json))
+    except LaunchError as exc:
         print(f"rovpilot run: {exc}", file=sys.stderr)
-        return ExitCode.USAGE
-    if tap is not None:
-        from rovpilot.web import WebServer
-        from rovpilot.web.server import WebError
-
-        try:
-            web = WebServer(service, config.service.web_port, config.service.web_host, tap=tap)
-        except WebError as exc:
-            print(f"rovpilot run: {exc}", file=sys.stderr)
-            return ExitCode.USAGE
-        stack.callback(web.close)
-        say(f"web page: {web.url}")
+        return exc.code
     _install_signals(service, stack)
     code = service.run()
     if args.json:
@@ -248,51 +184,17 @@ def _idle(args: argparse.Namespace, config: Any, stack: contextlib.ExitStack) ->
     return int(code)
 
 
-def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log: Path | None,
-         builtin: bool, stack: contextlib.ExitStack, json: Any) -> int:
+def _fly(args: argparse.Namespace, run: MissionRun, stack: contextlib.ExitStack) -> int:
+    """Fly one mission (``rovpilot.app.mission_flight``) with a progress bar and the
+    signals, then print its summary and deviation table."""
+    import json
+
     from rovpilot.analysis.table import format_table
+    from rovpilot.app.errors import LaunchError
+    from rovpilot.app.mission_flight import fly_mission
     from rovpilot.cli.common import megabytes
-    from rovpilot.daemon.builtin import world_for
-    from rovpilot.daemon.exceptions import ExitCode
-    from rovpilot.daemon.flight import FlightSession, close_log, gains_flown, open_log
-    from rovpilot.exceptions import RovpilotError
-    from rovpilot.pilot.stack import build_stack
 
     say = _printer(args.json)
-    lockstep = (not args.realtime) if builtin else args.lockstep
-    recorder = loop_rec = None
-    live = None
-    if log is not None and args.live is not None:
-        from rovpilot.record.live import LiveServer
-
-        live = LiveServer(args.live)
-        stack.callback(live.close)
-        say(f"live view: {live.url} (Foxglove WebSocket)")
-    if log is not None:
-        try:
-            recorder, loop_rec = open_log(log, mission=mission.name, controller=args.controller,
-                                          vehicle=params.name, seed=args.seed,
-                                          lockstep=lockstep, live=live,
-                                          gains=gains_flown(params.name, args.gains))
-        except (RovpilotError, OSError) as exc:
-            print(f"rovpilot run: log {log}: {exc}", file=sys.stderr)
-            return ExitCode.USAGE
-        stack.callback(close_log, recorder, say)
-    url = args.connect
-    if builtin:
-        world_dir = recorder.directory if recorder is not None else Path(
-            stack.enter_context(_tempdir()))
-        url = _start_builtin(args, world_for(mission), world_dir,
-                             args.vehicle or mission.vehicle, lockstep,
-                             recorder.directory if lockstep and recorder is not None
-                             else None, stack, say)
-        if url is None:
-            return ExitCode.STARTUP
-    say(f"connecting to {url} as {settings.system_id}/{settings.component_id}")
-    link = open_link(url, settings, "run")
-    if isinstance(link, ExitCode):  # a bad key file (2) or no connection (3), said
-        return link
-    stack.callback(link.close)
     bar = None if args.no_progress or args.json else _bar()
     if bar is not None:
         stack.callback(bar.close)
@@ -303,20 +205,13 @@ def _fly(args: argparse.Namespace, mission: Any, params: Any, settings: Any, log
             bar.n = round(elapsed, 1)
             bar.refresh()
 
-    session = FlightSession(mission, settings, link,
-                            build_stack(params, args.controller, args.gains or None),
-                            recorder=(recorder, loop_rec) if recorder is not None else None,
-                            lockstep=lockstep, say=say, progress=progress,
-                            until=args.duration)
-    _install_signals(session, stack)
-    summary = session.fly()
-    if bar is not None:
-        bar.close()
-    link.close()
-    stack.close()  # the built-in firmware_sim stops and closes its truth log
-    truth = sorted(recorder.directory.glob("truth_*.mcap")) if (
-        builtin and lockstep and recorder is not None) else []  # on the same time base
-    analysis = session.analyse(truth)
+    try:
+        outcome = fly_mission(run, stack, say=say, progress=progress,
+                              on_session=lambda session: _install_signals(session, stack))
+    except LaunchError as exc:
+        print(f"rovpilot run: {exc}", file=sys.stderr)
+        return exc.code
+    summary, analysis = outcome.summary, outcome.analysis
     code = summary.exit_code
     if args.json:
         print(json.dumps(summary.to_json()))
@@ -354,14 +249,6 @@ def _bar() -> Any:
     return tqdm(total=1.0, unit="s", file=sys.stderr, desc="mission (vehicle s)", leave=False,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s "
                            "[{elapsed}<{remaining}]")
-
-
-@contextlib.contextmanager
-def _tempdir() -> Any:
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="rovpilot-run-") as d:
-        yield d
 
 
 def _install_signals(daemon: Any, stack: contextlib.ExitStack) -> None:

@@ -174,3 +174,19 @@ def test_a_bad_signing_key_file_is_bad_input(tmp_path: Path, command: list[str],
     last = proc.stderr.strip().splitlines()[-1]
     assert str(key) in last and BAD_KEY_REASONS[how] in last, last
     assert "cannot connect" not in proc.stderr
+
+
+@pytest.mark.parametrize("how", sorted(BAD_KEY_REASONS))
+def test_identify_with_a_bad_signing_key_file_is_bad_input(tmp_path: Path, how: str) -> None:
+    """``rovpilot identify --connect`` as the other commands: exit 2 with the file and the
+    reason, no connection tried, no traceback."""
+    key = _bad_key(tmp_path, how)
+    proc = subprocess.run([*RM, "identify", "--connect", "tcp:127.0.0.1:9", "--vehicle",
+                           "paper-rov", "--output", str(tmp_path / "fitted.toml"),
+                           "--signing-key", str(key)], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]
+    assert str(key) in last and BAD_KEY_REASONS[how] in last, last
+    assert "Traceback" not in proc.stderr and "cannot connect" not in proc.stderr
+    assert not (tmp_path / "fitted.toml").exists()

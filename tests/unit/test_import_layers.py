@@ -25,6 +25,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("rovpilot.analysis",),
     ("rovpilot.sim", "rovpilot.daemon", "firmware_sim"),
     ("rovpilot.bench", "rovpilot.ident", "rovpilot.web"),
+    ("rovpilot.app",),
     ("rovpilot.cli",),
     ("rovpilot.__main__",),
 )

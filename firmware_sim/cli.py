@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from firmware_sim.options import DEFAULT_ENDPOINT, SimOptions
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+from rovpilot.defaults import DEFAULT_VEHICLE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+from rovpilot.defaults import DEFAULT_VEHICLE
 
 DEFAULT_ENDPOINT = "tcpin:127.0.0.1:5760"
 

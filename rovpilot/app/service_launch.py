@@ -22,9 +22,9 @@ def start_service(config: Config, stack: contextlib.ExitStack, *, seed: int, spe
     from rovpilot.control.gains import load_preset_tables
     from rovpilot.daemon.builtin import world_text
     from rovpilot.daemon.notify import Notifier
+    from rovpilot.defaults import DEFAULT_VEHICLE
     from rovpilot.exceptions import RovpilotError
     from rovpilot.vehicle import load_vehicle
-    from rovpilot.vehicle.loader import DEFAULT_VEHICLE
     from rovpilot.world import cabin
 
     try:

@@ -8,7 +8,7 @@ import argparse
 import time
 from typing import Any
 
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+from rovpilot.defaults import DEFAULT_VEHICLE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

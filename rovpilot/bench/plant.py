@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE
+from rovpilot.defaults import DEFAULT_VEHICLE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

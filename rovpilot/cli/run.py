@@ -15,11 +15,13 @@ import contextlib
 import signal
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rovpilot.app.mission_flight import MissionRun
 from rovpilot.cli.common import positive_float
 from rovpilot.cli.flight_args import add_flight_arguments, default_log
+
+if TYPE_CHECKING:  # imported where used: every command builds this parser
+    from rovpilot.app.mission_flight import MissionRun
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -96,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
     """Validate, start up, fly, stop safely, analyse (or, with ``--idle``, the service)."""
     import dataclasses
 
+    from rovpilot.app.mission_flight import MissionRun
     from rovpilot.daemon.exceptions import ExitCode
     from rovpilot.daemon.settings import find_config, load_config
     from rovpilot.exceptions import ConfigError

@@ -10,6 +10,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from rovpilot.defaults import DEFAULT_VEHICLE
 from rovpilot.exceptions import ConfigError
 from rovpilot.files import read_bounded_text, read_failure
 from rovpilot.mission import model
@@ -21,7 +22,7 @@ from rovpilot.mission.locate import LineLocator
 from rovpilot.mission.parse import DocumentChecker, build_segments, resolve_defaults, short_repr
 from rovpilot.mission.schema import FORMAT_VERSION, TABLES
 from rovpilot.mission.validate import check_geometry
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE, toml_error_line
+from rovpilot.vehicle.loader import toml_error_line
 from rovpilot.world import Tank, named_tank
 
 

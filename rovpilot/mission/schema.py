@@ -13,8 +13,8 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from rovpilot.defaults import DEFAULT_VEHICLE
 from rovpilot.mission.limits import MAX_COUNT, MAX_DURATION_S
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE
 
 FORMAT_VERSION = 1
 

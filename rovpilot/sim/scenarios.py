@@ -46,8 +46,8 @@ from typing import Any
 
 import numpy as np
 
+from rovpilot.defaults import DEFAULT_VEHICLE
 from rovpilot.sim.reference import Helix
-from rovpilot.vehicle.loader import DEFAULT_VEHICLE
 
 PAPER_TABLE2: dict[str, dict[str, tuple[float, float, float]]] = {
     "mdsmac": {"mse": (0.205, 0.063, 0.008), "mae": (0.269, 0.239, 0.087)},

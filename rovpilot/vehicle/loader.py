@@ -42,10 +42,6 @@ def list_presets() -> list[str]:
 PRESET_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 
 
-#: The vehicle a mission, the simulator and the benches use when none is named.
-DEFAULT_VEHICLE = "paper-rov"
-
-
 def is_preset_name(name: str) -> bool:
     """True when ``name`` names a shipped preset (a bare name: no path, no suffix)."""
     return bool(PRESET_NAME_RE.fullmatch(name)) and name in list_presets()

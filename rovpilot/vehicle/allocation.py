@@ -8,14 +8,21 @@ Method:
    [-f_max_rev, f_max_fwd], take the one of least weighted effort (N is W-orthonormal, so
    that is the least |z|): an exact projection of the origin onto a small polygon, found by
    enumerating the candidate active sets (precomputed linear maps, one matrix product).
-3. If no z does it, the demand is infeasible: scale tau along its own direction to the
-   largest feasible multiple s tau, s in [0, 1), by solving the small linear programme
-   max s subject to -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex enumeration in
-   n - 5 unknowns). With ``attitude_first`` (opt-in: ``pilot.stack.build_stack``) the moments
-   (K, M, N) are kept whole and only the forces (X, Y, Z) are scaled, to the largest
-   fraction k that fits; only when the moments alone do not fit are they scaled along
-   their own direction, with no force. ``scale`` is then k (in that last case, the
-   moments' factor).
+3. If no z does it, the demand is infeasible. By default tau is scaled along its own
+   direction to the largest feasible multiple s tau, s in [0, 1), by solving the small
+   linear programme max s subject to -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex
+   enumeration in n - 5 unknowns). With ``attitude_first`` (the flight stack's default:
+   ``pilot.stack.build_stack``) the allocation is prioritised instead: the moments
+   (K, M, N) are kept whole, and each force axis (X, Y, Z) is scaled on its own,
+   tau = (k_X X, k_Y Y, k_Z Z, K, M, N) with every k_i in [0, 1]: first the fraction
+   c_i each axis could have alone with the moments, then the largest common share s of
+   those (k_i = s c_i), then each axis in turn (X, Y, Z, twice) as far as it still goes
+   with the others as they are: a short sequence of 1-D line searches (the same vertex
+   enumeration, from the present allocation). So a heave demand beyond the vertical
+   thrusters no longer takes
+   surge and sway down with it. Only when the moments alone do not fit are they scaled
+   along their own direction, with no force. ``scale`` is then the smallest k_i (in that
+   last case, the moments' factor).
 The thrusters at a limit are flagged; the controller uses that for anti-windup. The
 supply-current limit comes right after, in ``rovpilot.pilot.step.ControlStep``, at the
 present supply voltage: when it scales the thrusts down, every thruster is flagged too.
@@ -41,7 +48,8 @@ BoolArray = NDArray[np.bool_]
 _REL_TOL = 1e-9  # relative tolerance on the thrust limits in the feasibility tests
 _FLAG_REL_TOL = 1e-6  # a thruster within this fraction of full thrust of a limit is 'at' it
 _MAX_CANDIDATES = 20000  # guard against enumerating huge null spaces (many thrusters)
-_BISECT_STEPS = 24  # attitude first: the force fraction to 2^-24 (6e-8)
+_PASSES = 2  # attitude first: passes of raising each force axis alone as far as it goes
+_RISE_MIN = 1e-9  # attitude first: a pass that raises no axis by more ends the passes
 
 
 class AllocationResult(NamedTuple):
@@ -250,49 +258,64 @@ class Allocator:
         return AllocationResult(f, (f >= self._hi - flag) | (f <= self._lo + flag),
                                 self.B @ f, 1.0)
 
-    def _feasible(self, f0: FloatArray) -> bool:
-        """True when some null-space move puts ``f0`` inside the thrust limits."""
-        tol = self._tol
-        return bool(((f0 <= self._hi + tol) & (f0 >= self._lo - tol)).all()
-                    or self._least_null_move(f0) is not None)
-
-    def _forces_scaled(self, t: FloatArray) -> AllocationResult | None:
-        """Attitude first: the moments of ``t`` in full and the largest fraction k of its
-        forces that fits (bisection; feasibility is convex in k, and k = 0 fits when the
-        moments alone do), or None when the moments alone do not fit."""
-        moments = t.copy()
-        moments[:3] = 0.0
-        fm = self.pinv @ moments
-        if not self._feasible(fm):
+    def _prioritised(self, t: FloatArray) -> AllocationResult | None:
+        """Attitude first: the moments of ``t`` in full and each force axis i at the
+        largest fraction k_i that fits (module docstring), or None when the moments alone
+        do not fit. Bounded: at most 4 + 3 ``_PASSES`` line searches, each one or two
+        products with precomputed matrices."""
+        fm = self.pinv[:, 3:] @ t[3:]
+        if self._fit(fm) is None:
             return None
-        ff = self.pinv @ (t - moments)
-        lo_k, hi_k = 0.0, 1.0
-        for _ in range(_BISECT_STEPS):
-            mid = 0.5 * (lo_k + hi_k)
-            if self._feasible(fm + mid * ff):
-                lo_k = mid
-            else:
-                hi_k = mid
-        f = fm + lo_k * ff
-        z = self._least_null_move(f)
-        if z is not None:
-            f = f + self.null_space @ z
-        f = np.minimum(np.maximum(f, self._lo), self._hi)
+        cols = self.pinv[:, :3] * t[:3]  # (n, 3): each force axis's full demand
+        # the axes whose demand moves some thruster by more than the tolerance
+        want = [i for i in range(3) if np.abs(cols[:, i]).max() > self._tol]
+        # what each axis could have alone, with the moments (c_i), then the largest common
+        # share of those (k_i = s c_i): an axis is not held back for another's sake ...
+        alone = np.zeros(3)
+        for i in want:
+            alone[i] = self._line_search(fm, cols[:, i])[0]
+        d = cols @ alone
+        step, _ = self._line_search(fm, d)
+        k = step * alone
+        base = fm + step * d
+        # ... then each axis alone, in turn, as far as it still goes (a second pass for
+        # what one axis's rise left to another)
+        for _ in range(_PASSES):
+            moved = False
+            for i in want:
+                if k[i] >= 1.0:
+                    continue
+                d = cols[:, i] * (1.0 - k[i])
+                step, _ = self._line_search(base, d)
+                if step > 0.0:
+                    k[i] += step * (1.0 - k[i])
+                    base = base + step * d
+                    moved = moved or step > _RISE_MIN
+            if not moved:
+                break
+        k = np.minimum(k, 1.0)
+        f0 = self.pinv @ np.concatenate([k * t[:3], t[3:]])
+        z = self._least_null_move(f0)  # the least effort for what is achieved
+        if z is None:  # at a degenerate vertex (round-off): the exact LP's point
+            s, z = self._vertex_search(None, f0)
+            f0 = s * f0
+        f = np.minimum(np.maximum(f0 + self.null_space @ z, self._lo), self._hi)
         flag = self._flag_tol
         saturated = (f >= self._hi - flag) | (f <= self._lo + flag)
-        return AllocationResult(f, saturated, self.B @ f, float(lo_k))
+        scale = float(k[want].min()) if want else 1.0
+        return AllocationResult(f, saturated, self.B @ f, scale)
 
     def _saturated(self, t: FloatArray, f0: FloatArray) -> AllocationResult:
         hi, lo, flag = self._hi, self._lo, self._flag_tol
-        if self.attitude_first and self._least_null_move(f0) is None:
-            kept = self._forces_scaled(t)
+        z = self._least_null_move(f0)
+        if self.attitude_first and z is None:
+            kept = self._prioritised(t)
             if kept is not None:
                 return kept
             moments = t.copy()  # the moments alone do not fit: scale them, no forces
             moments[:3] = 0.0
             t, f0 = moments, self.pinv @ moments
         scale = 1.0
-        z = self._least_null_move(f0)
         if z is None:
             scale, z_vertex = self._max_feasible_scale(f0)
             # at the largest scale the feasible z form a point or a segment: prefer its
@@ -326,20 +349,52 @@ class Allocator:
     def _max_feasible_scale(self, f0: FloatArray) -> tuple[float, FloatArray]:
         """max s in [0, 1] with lo <= s f0 + N z <= hi for some z: (s, z) by vertex
         enumeration (exact); ties in s are broken by the least |z| (least effort)."""
-        x = self._lp_sgn * f0[self._lp_thr]  # (m, k+1)
+        return self._vertex_search(None, f0)
+
+    def _fit(self, f0: FloatArray) -> FloatArray | None:
+        """A null-space move z that puts ``f0`` inside the limits, or None: the least one
+        when the feasible z form a polygon, else (a point or a segment, where the candidate
+        active sets are singular) the exact LP's."""
+        z = self._least_null_move(f0)
+        if z is not None:
+            return z
+        s, z = self._vertex_search(None, f0)
+        return z if s >= 1.0 - 1e-12 else None
+
+    def _line_search(self, a: FloatArray, d: FloatArray) -> tuple[float, FloatArray]:
+        """max s in [0, 1] with lo <= a + s d + N z <= hi for some z, given that ``a``
+        fits (some z puts it inside): (s, z), exact."""
+        z = self._least_null_move(a + d)
+        if z is not None:
+            return 1.0, z
+        return self._vertex_search(a, d)
+
+    def _vertex_search(self, a: FloatArray | None, d: FloatArray) -> tuple[float, FloatArray]:
+        """The vertex enumeration of ``_prepare_lp`` for max s with lo <= a + s d + N z <=
+        hi (a = None: zero), s not above 1: (s, z)."""
+        x = self._lp_sgn * d[self._lp_thr]  # (m, k+1)
         den = np.einsum("ij,ij->i", x, self._lp_q)
-        ok = np.abs(den) > 1e-12 * np.abs(self._lp_num).max()
-        s_all = self._lp_num[ok] / den[ok]
-        rhs = self._lp_b[ok] - s_all[:, None] * x[ok]
+        if a is None:
+            num, b = self._lp_num, self._lp_b
+        else:
+            y = self._lp_sgn * a[self._lp_thr]
+            num = self._lp_num - np.einsum("ij,ij->i", y, self._lp_q)
+            b = self._lp_b - y
+        ok = np.abs(den) > 1e-12 * max(float(np.abs(num).max()), self._tol)
+        s_all = num[ok] / den[ok]
+        rhs = b[ok] - s_all[:, None] * x[ok]
         z_all = np.einsum("ijk,ik->ij", self._lp_pinv[ok], rhs)
-        f_all = s_all[:, None] * f0 + z_all @ self.null_space.T  # (m', n)
+        f_all = s_all[:, None] * d + z_all @ self.null_space.T  # (m', n)
+        if a is not None:
+            f_all += a
         feasible = (np.all(f_all - self._hi <= self._tol, axis=1)
-                    & np.all(self._lo - f_all <= self._tol, axis=1) & (s_all >= 0.0))
-        if not feasible.any():  # cannot happen (the feasible set is a bounded polytope)
-            return 0.0, np.zeros(self.null_space.shape[1])
+                    & np.all(self._lo - f_all <= self._tol, axis=1) & (s_all >= -1e-12))
+        if not feasible.any():  # round-off only (s = 0 fits): stay where we are
+            z0 = None if a is None else self._least_null_move(a)
+            return 0.0, np.zeros(self.null_space.shape[1]) if z0 is None else z0
         s_ok, z_ok = s_all[feasible], z_all[feasible]
         s_best = float(s_ok.max())
         near = s_ok >= s_best - 1e-12
         z_near = z_ok[near]
         pick = z_near[int(np.argmin(np.einsum("ij,ij->i", z_near, z_near)))]
-        return min(s_best, 1.0), pick
+        return min(max(s_best, 0.0), 1.0), pick

@@ -30,7 +30,7 @@ class FlightStack:
     params: VehicleParams
     controller: Controller
     allocator: Any | None
-    attitude_first: bool = False
+    attitude_first: bool = True
 
     def supply(self, voltage: float | None = None, reallocate: bool = True) -> Supply:
         """The supply state of this stack's allocator at ``voltage`` (V; None: the
@@ -57,15 +57,16 @@ class FlightStack:
 
 def build_stack(params: VehicleParams, controller: str = "mdsmac", gains: Gains = None, *,
                 ideal: bool = False, vehicle_gains: bool = True,
-                attitude_first: bool = False, **controller_options: float) -> FlightStack:
+                attitude_first: bool = True, **controller_options: float) -> FlightStack:
     """The flight stack of vehicle ``params``: controller ``controller`` (mdsmac, pid, smc,
     ntsmc, atsmc) with ``gains`` (a preset name, TOML path or mapping of overrides; None:
     the vehicle's own preset when it has one and ``vehicle_gains``, else the default
     preset), and the vehicle's allocator unless ``ideal`` (tau drives the plant).
-    ``attitude_first``: when the allocator must scale, it keeps the moments whole and
-    scales the forces (off by default: on ArduSub SITL's BlueROV2-class vehicle the heave
-    thrusters saturate on depth noise and the force vector, scaled as one, took the surge
-    force too: 0.9-1.05 m off track within 10 s, where the same flight passes without it).
+    ``attitude_first`` (default): when the demand does not fit, the allocator keeps the
+    moments whole and scales each force axis on its own (``rovpilot.vehicle.allocation``),
+    so a heave demand beyond the vertical thrusters leaves surge and sway alone; False:
+    the whole demand is scaled along its own direction (docs/daemon.md, "Saturation is
+    handled").
     """
     if gains is None and vehicle_gains:
         gains = flight_gains(params.name)

@@ -32,8 +32,9 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import TYPE_CHECKING, NamedTuple, cast
+from typing import TYPE_CHECKING, NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -50,6 +51,195 @@ _FLAG_REL_TOL = 1e-6  # a thruster within this fraction of full thrust of a limi
 _MAX_CANDIDATES = 20000  # guard against enumerating huge null spaces (many thrusters)
 _PASSES = 2  # attitude first: passes of raising each force axis alone as far as it goes
 _RISE_MIN = 1e-9  # attitude first: a pass that raises no axis by more ends the passes
+
+
+@numba.njit(cache=True)
+def _null_move_kernel(proj: FloatArray, G: FloatArray, f0: FloatArray, lo: FloatArray,
+                      hi: FloatArray, tol: float, h: FloatArray, zc: FloatArray,
+                      z_out: FloatArray) -> bool:
+    """Least-|z| of the candidate moves z_c = proj[c] h, h = [hi - f0; f0 - lo], that keep
+    G z <= h (to ``tol``), into ``z_out``; False when none does. ``h``, ``zc``: work space
+    (2n, k)."""
+    n = f0.shape[0]
+    k = G.shape[1]
+    for i in range(n):
+        h[i] = hi[i] - f0[i]
+        h[n + i] = f0[i] - lo[i]
+    best = np.inf
+    for c in range(proj.shape[0]):
+        for j in range(k):
+            acc = 0.0
+            for r in range(2 * n):
+                acc += proj[c, j, r] * h[r]
+            zc[j] = acc
+        ok = True
+        for r in range(2 * n):
+            g = 0.0
+            for j in range(k):
+                g += G[r, j] * zc[j]
+            if g - h[r] > tol:
+                ok = False
+                break
+        if ok:
+            norm = 0.0
+            for j in range(k):
+                norm += zc[j] * zc[j]
+            if norm < best:
+                best = norm
+                for j in range(k):
+                    z_out[j] = zc[j]
+    return best < np.inf
+
+
+@numba.njit(cache=True)
+def _vertex_kernel(a: FloatArray, d: FloatArray, thr: NDArray[np.intp], sgn: FloatArray,
+                   q: FloatArray, b: FloatArray, num0: FloatArray, mpinv: FloatArray,
+                   N: FloatArray, lo: FloatArray, hi: FloatArray, tol: float,
+                   s_buf: FloatArray, z_buf: FloatArray, ok_buf: NDArray[np.bool_],
+                   rhs: FloatArray, z: FloatArray, z_out: FloatArray) -> float:
+    """max s with lo <= a + s d + N z <= hi over the candidate vertices (``_prepare_lp``),
+    ties in s broken by the least |z| (into ``z_out``); -1 when no vertex is feasible.
+    ``s_buf``, ``z_buf``, ``ok_buf`` (one row per candidate), ``rhs`` (k + 1), ``z`` (k):
+    work space."""
+    m, kk = thr.shape
+    k = kk - 1
+    n = a.shape[0]
+    num_max = 0.0
+    for c in range(m):  # numerators and denominators of Cramer's rule for s
+        num = num0[c]
+        den = 0.0
+        for j in range(kk):
+            t = thr[c, j]
+            num -= sgn[c, j] * a[t] * q[c, j]
+            den += sgn[c, j] * d[t] * q[c, j]
+        s_buf[c] = num
+        z_buf[c, 0] = den if k > 0 else 0.0
+        ok_buf[c] = True
+        if k == 0:
+            s_buf[c] = num / den if den != 0.0 else np.nan
+        num_max = max(num_max, abs(num))
+    threshold = 1e-12 * max(num_max, tol)
+    best = -np.inf
+    for c in range(m):
+        if k > 0:
+            num, den = s_buf[c], z_buf[c, 0]
+            if abs(den) <= threshold:
+                ok_buf[c] = False
+                continue
+            s = num / den
+        else:
+            s = s_buf[c]
+            if not np.isfinite(s):
+                ok_buf[c] = False
+                continue
+        if s < -1e-12 or s < best - 1e-12:  # cannot be (near) the largest: not checked
+            ok_buf[c] = False
+            continue
+        for j in range(kk):
+            t = thr[c, j]
+            rhs[j] = b[c, j] - sgn[c, j] * (a[t] + s * d[t])
+        for j in range(k):
+            acc = 0.0
+            for r in range(kk):
+                acc += mpinv[c, j, r] * rhs[r]
+            z[j] = acc
+        ok = True
+        for i in range(n):
+            f = a[i] + s * d[i]
+            for j in range(k):
+                f += N[i, j] * z[j]
+            if f - hi[i] > tol or lo[i] - f > tol:
+                ok = False
+                break
+        ok_buf[c] = ok
+        if ok:
+            s_buf[c] = s
+            for j in range(k):
+                z_buf[c, j] = z[j]
+            best = max(best, s)
+    if best == -np.inf:
+        return -1.0
+    least = np.inf
+    for c in range(m):
+        if ok_buf[c] and s_buf[c] >= best - 1e-12:
+            norm = 0.0
+            for j in range(k):
+                norm += z_buf[c, j] * z_buf[c, j]
+            if norm < least:
+                least = norm
+                for j in range(k):
+                    z_out[j] = z_buf[c, j]
+    return best
+
+
+@numba.njit(cache=True)
+def _step_kernel(a: FloatArray, d: FloatArray, proj: FloatArray, G: FloatArray,
+                 thr: NDArray[np.intp], sgn: FloatArray, q: FloatArray, b: FloatArray,
+                 num0: FloatArray, mpinv: FloatArray, N: FloatArray, lo: FloatArray,
+                 hi: FloatArray, tol: float, work: FloatArray, h: FloatArray, zc: FloatArray,
+                 s_buf: FloatArray, z_buf: FloatArray, ok_buf: NDArray[np.bool_],
+                 rhs: FloatArray, z: FloatArray, z_out: FloatArray) -> float:
+    """max s in [0, 1] with lo <= a + s d + N z <= hi for some z (``a`` fits): 1 when the
+    null-space projection fits a + d (the cheap test), else the vertex enumeration."""
+    for i in range(a.shape[0]):
+        work[i] = a[i] + d[i]
+    if proj.shape[0] > 0 and _null_move_kernel(proj, G, work, lo, hi, tol, h, zc, z_out):
+        return 1.0
+    s = _vertex_kernel(a, d, thr, sgn, q, b, num0, mpinv, N, lo, hi, tol, s_buf, z_buf,
+                       ok_buf, rhs, z, z_out)
+    return min(max(s, 0.0), 1.0)
+
+
+@numba.njit(cache=True)
+def _prioritised_kernel(fm: FloatArray, cols: FloatArray, want: NDArray[np.bool_],
+                        passes: int, rise_min: float, proj: FloatArray, G: FloatArray,
+                        work: FloatArray, h: FloatArray, zc: FloatArray,
+                        thr: NDArray[np.intp], sgn: FloatArray,
+                        q: FloatArray, b: FloatArray, num0: FloatArray, mpinv: FloatArray,
+                        N: FloatArray, lo: FloatArray, hi: FloatArray, tol: float,
+                        s_buf: FloatArray, z_buf: FloatArray, ok_buf: NDArray[np.bool_],
+                        rhs: FloatArray, z: FloatArray, z_out: FloatArray, base: FloatArray,
+                        d: FloatArray, k_out: FloatArray) -> None:
+    """The force fractions k (into ``k_out``, 3) of ``Allocator._prioritised`` for the
+    moments' thrusts ``fm`` (n, fitting) and the force axes' full demands ``cols``
+    (n x 3): each axis alone, the common share of those, then ``passes`` rounds of each
+    axis alone as far as it goes (1-D line searches by ``_vertex_kernel``).
+    ``base``, ``d`` (n): work space."""
+    n = fm.shape[0]
+    alone = np.zeros(3)
+    for i in range(3):
+        if want[i]:
+            for r in range(n):
+                d[r] = cols[r, i]
+            alone[i] = _step_kernel(fm, d, proj, G, thr, sgn, q, b, num0, mpinv, N, lo, hi,
+                                    tol, work, h, zc, s_buf, z_buf, ok_buf, rhs, z, z_out)
+    for r in range(n):
+        d[r] = cols[r, 0] * alone[0] + cols[r, 1] * alone[1] + cols[r, 2] * alone[2]
+    step = _step_kernel(fm, d, proj, G, thr, sgn, q, b, num0, mpinv, N, lo, hi, tol, work,
+                        h, zc, s_buf, z_buf, ok_buf, rhs, z, z_out)
+    for i in range(3):
+        k_out[i] = step * alone[i]
+    for r in range(n):
+        base[r] = fm[r] + step * d[r]
+    for _ in range(passes):
+        moved = False
+        for i in range(3):
+            if not want[i] or k_out[i] >= 1.0:
+                continue
+            gap = 1.0 - k_out[i]
+            for r in range(n):
+                d[r] = cols[r, i] * gap
+            step = _step_kernel(base, d, proj, G, thr, sgn, q, b, num0, mpinv, N, lo, hi,
+                                tol, work, h, zc, s_buf, z_buf, ok_buf, rhs, z, z_out)
+            if step > 0.0:
+                k_out[i] += step * gap
+                for r in range(n):
+                    base[r] += step * d[r]
+                moved = moved or step > rise_min
+        if not moved:
+            break
+    for i in range(3):
+        k_out[i] = min(k_out[i], 1.0)
 
 
 class AllocationResult(NamedTuple):
@@ -130,6 +320,8 @@ class Allocator:
         self.rigid.setflags(write=False)
         self._prepare_projection()
         self._prepare_lp()
+        # compile (or load) the kernels now, not in the first saturated period
+        self._prioritised(np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
 
     @classmethod
     def from_params(cls, params: VehicleParams, voltage: float | None = None,
@@ -171,8 +363,11 @@ class Allocator:
                 full[:, list(subset)] = Gs.T @ np.linalg.inv(gram)
                 maps.append(full)
         self._G = G
-        self._proj = np.vstack(maps) if maps else np.zeros((0, G.shape[0]))
+        self._proj = np.ascontiguousarray(
+            np.stack(maps) if maps else np.zeros((0, k, G.shape[0])))  # (candidates, k, 2n)
         self._n_cand = len(maps)
+        self._h = np.empty(G.shape[0])  # work space of the kernels
+        self._zc = np.empty(max(k, 1))
 
     def _prepare_lp(self) -> None:
         """Precomputed vertex candidates of max s (see ``_max_feasible_scale``).
@@ -205,12 +400,25 @@ class Allocator:
         b = np.where(sgn_arr > 0.0, self._hi[thr_arr], -self._lo[thr_arr])
         scale = max(float(np.abs(N).max()), 1.0) ** k if k else 1.0
         keep = np.abs(q).max(axis=1) > 1e-10 * scale  # M of full column rank
-        self._lp_thr = thr_arr[keep]
-        self._lp_sgn = sgn_arr[keep]
-        self._lp_q = q[keep]
-        self._lp_b = b[keep]
+        self._lp_thr = np.ascontiguousarray(thr_arr[keep])
+        self._lp_sgn = np.ascontiguousarray(sgn_arr[keep])
+        self._lp_q = np.ascontiguousarray(q[keep])
+        self._lp_b = np.ascontiguousarray(b[keep])
         self._lp_num = np.einsum("ij,ij->i", b[keep], q[keep])
-        self._lp_pinv = np.linalg.pinv(M[keep]) if k else np.zeros((int(keep.sum()), 0, 1))
+        self._lp_pinv = np.ascontiguousarray(
+            np.linalg.pinv(M[keep]) if k else np.zeros((int(keep.sum()), 0, 1)))
+        m = self._lp_thr.shape[0]
+        self._s_buf = np.empty(m)  # work space of the vertex kernel
+        self._z_buf = np.empty((m, max(k, 1)))
+        self._ok_buf = np.empty(m, dtype=np.bool_)
+        self._rhs = np.empty(k + 1)
+        self._zw = np.empty(max(k, 1))
+        self._zero = np.zeros(n)
+        self._base = np.empty(n)  # work space of the prioritised kernel
+        self._d = np.empty(n)
+        self._k = np.empty(3)
+        self._zo = np.empty(max(k, 1))
+        self._work = np.empty(n)
 
     # --- allocation ---------------------------------------------------------------------------
     @staticmethod
@@ -261,39 +469,21 @@ class Allocator:
     def _prioritised(self, t: FloatArray) -> AllocationResult | None:
         """Attitude first: the moments of ``t`` in full and each force axis i at the
         largest fraction k_i that fits (module docstring), or None when the moments alone
-        do not fit. Bounded: at most 4 + 3 ``_PASSES`` line searches, each one or two
-        products with precomputed matrices."""
+        do not fit. Bounded: at most 4 + 3 ``_PASSES`` line searches (one compiled kernel,
+        on precomputed matrices and work space), then the least-effort move."""
         fm = self.pinv[:, 3:] @ t[3:]
         if self._fit(fm) is None:
             return None
         cols = self.pinv[:, :3] * t[:3]  # (n, 3): each force axis's full demand
         # the axes whose demand moves some thruster by more than the tolerance
-        want = [i for i in range(3) if np.abs(cols[:, i]).max() > self._tol]
-        # what each axis could have alone, with the moments (c_i), then the largest common
-        # share of those (k_i = s c_i): an axis is not held back for another's sake ...
-        alone = np.zeros(3)
-        for i in want:
-            alone[i] = self._line_search(fm, cols[:, i])[0]
-        d = cols @ alone
-        step, _ = self._line_search(fm, d)
-        k = step * alone
-        base = fm + step * d
-        # ... then each axis alone, in turn, as far as it still goes (a second pass for
-        # what one axis's rise left to another)
-        for _ in range(_PASSES):
-            moved = False
-            for i in want:
-                if k[i] >= 1.0:
-                    continue
-                d = cols[:, i] * (1.0 - k[i])
-                step, _ = self._line_search(base, d)
-                if step > 0.0:
-                    k[i] += step * (1.0 - k[i])
-                    base = base + step * d
-                    moved = moved or step > _RISE_MIN
-            if not moved:
-                break
-        k = np.minimum(k, 1.0)
+        want = np.abs(cols).max(axis=0) > self._tol
+        _prioritised_kernel(fm, cols, want, _PASSES, _RISE_MIN, self._proj, self._G,
+                            self._work, self._h, self._zc, self._lp_thr, self._lp_sgn,
+                            self._lp_q, self._lp_b, self._lp_num, self._lp_pinv,
+                            self.null_space, self._lo, self._hi, self._tol, self._s_buf,
+                            self._z_buf, self._ok_buf, self._rhs, self._zw, self._zo,
+                            self._base, self._d, self._k)
+        k = self._k.copy()
         f0 = self.pinv @ np.concatenate([k * t[:3], t[3:]])
         z = self._least_null_move(f0)  # the least effort for what is achieved
         if z is None:  # at a degenerate vertex (round-off): the exact LP's point
@@ -302,7 +492,7 @@ class Allocator:
         f = np.minimum(np.maximum(f0 + self.null_space @ z, self._lo), self._hi)
         flag = self._flag_tol
         saturated = (f >= self._hi - flag) | (f <= self._lo + flag)
-        scale = float(k[want].min()) if want else 1.0
+        scale = float(k[want].min()) if want.any() else 1.0
         return AllocationResult(f, saturated, self.B @ f, scale)
 
     def _saturated(self, t: FloatArray, f0: FloatArray) -> AllocationResult:
@@ -334,17 +524,11 @@ class Allocator:
         limits), or None. The candidate maps depend on N only, so any bounds work."""
         if self._n_cand == 0:
             return None
-        lo = self._lo if lo is None else lo
-        hi = self._hi if hi is None else hi
-        h = np.concatenate([hi - f0, f0 - lo])
-        k = self.null_space.shape[1]
-        Z = (self._proj @ h).reshape(self._n_cand, k)
-        ok = np.all(Z @ self._G.T - h <= self._tol, axis=1)
-        if not ok.any():
-            return None
-        norms = np.einsum("ij,ij->i", Z, Z)
-        norms[~ok] = np.inf
-        return cast(FloatArray, Z[int(np.argmin(norms))])
+        z = np.empty(self.null_space.shape[1])
+        found = _null_move_kernel(self._proj, self._G, f0, self._lo if lo is None else lo,
+                                  self._hi if hi is None else hi, self._tol, self._h,
+                                  self._zc, z)
+        return z if found else None
 
     def _max_feasible_scale(self, f0: FloatArray) -> tuple[float, FloatArray]:
         """max s in [0, 1] with lo <= s f0 + N z <= hi for some z: (s, z) by vertex
@@ -361,40 +545,15 @@ class Allocator:
         s, z = self._vertex_search(None, f0)
         return z if s >= 1.0 - 1e-12 else None
 
-    def _line_search(self, a: FloatArray, d: FloatArray) -> tuple[float, FloatArray]:
-        """max s in [0, 1] with lo <= a + s d + N z <= hi for some z, given that ``a``
-        fits (some z puts it inside): (s, z), exact."""
-        z = self._least_null_move(a + d)
-        if z is not None:
-            return 1.0, z
-        return self._vertex_search(a, d)
-
     def _vertex_search(self, a: FloatArray | None, d: FloatArray) -> tuple[float, FloatArray]:
         """The vertex enumeration of ``_prepare_lp`` for max s with lo <= a + s d + N z <=
         hi (a = None: zero), s not above 1: (s, z)."""
-        x = self._lp_sgn * d[self._lp_thr]  # (m, k+1)
-        den = np.einsum("ij,ij->i", x, self._lp_q)
-        if a is None:
-            num, b = self._lp_num, self._lp_b
-        else:
-            y = self._lp_sgn * a[self._lp_thr]
-            num = self._lp_num - np.einsum("ij,ij->i", y, self._lp_q)
-            b = self._lp_b - y
-        ok = np.abs(den) > 1e-12 * max(float(np.abs(num).max()), self._tol)
-        s_all = num[ok] / den[ok]
-        rhs = b[ok] - s_all[:, None] * x[ok]
-        z_all = np.einsum("ijk,ik->ij", self._lp_pinv[ok], rhs)
-        f_all = s_all[:, None] * d + z_all @ self.null_space.T  # (m', n)
-        if a is not None:
-            f_all += a
-        feasible = (np.all(f_all - self._hi <= self._tol, axis=1)
-                    & np.all(self._lo - f_all <= self._tol, axis=1) & (s_all >= -1e-12))
-        if not feasible.any():  # round-off only (s = 0 fits): stay where we are
+        z = np.zeros(self.null_space.shape[1])
+        s = _vertex_kernel(self._zero if a is None else a, d, self._lp_thr, self._lp_sgn,
+                           self._lp_q, self._lp_b, self._lp_num, self._lp_pinv,
+                           self.null_space, self._lo, self._hi, self._tol, self._s_buf,
+                           self._z_buf, self._ok_buf, self._rhs, self._zw, z)
+        if s < 0.0:  # round-off only (s = 0 fits): stay where we are
             z0 = None if a is None else self._least_null_move(a)
-            return 0.0, np.zeros(self.null_space.shape[1]) if z0 is None else z0
-        s_ok, z_ok = s_all[feasible], z_all[feasible]
-        s_best = float(s_ok.max())
-        near = s_ok >= s_best - 1e-12
-        z_near = z_ok[near]
-        pick = z_near[int(np.argmin(np.einsum("ij,ij->i", z_near, z_near)))]
-        return min(max(s_best, 0.0), 1.0), pick
+            return 0.0, z if z0 is None else z0
+        return min(s, 1.0), z

@@ -69,7 +69,8 @@ def test_limits_flags_and_direction(name: str, u: np.ndarray, k: float) -> None:
     np.testing.assert_array_equal(res.saturated, at_limit)
     # achieved = B f = scale * tau: same direction, same sense, never amplified
     np.testing.assert_allclose(res.tau_achieved, alloc.B @ res.thrust, atol=1e-9)
-    np.testing.assert_allclose(res.tau_achieved, res.scale * tau, atol=1e-8)
+    # (to round-off at the limits' tolerance, 1e-9 of full thrust per thruster)
+    np.testing.assert_allclose(res.tau_achieved, res.scale * tau, atol=1e-6)
     if np.any(tau != 0.0):
         assert 0.0 < res.scale <= 1.0
     if res.scale < 1.0:
@@ -129,7 +130,7 @@ def test_prioritised_within_limits_is_the_unconstrained_solution(name: str, u: n
     np.testing.assert_allclose(res.tau_achieved, tau, atol=1e-8)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=3000, deadline=None)
 @given(name=st.sampled_from(VEHICLES), u=unit_vectors, k=st.floats(0.5, 6.0),
        moment_share=st.floats(0.0, 1.5))
 def test_prioritised_beyond_limits(name: str, u: np.ndarray, k: float,

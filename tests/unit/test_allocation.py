@@ -1,8 +1,11 @@
 """Thrust allocation: pseudo-inverse, null-space saturation handling, direction-keeping
-scaling, flags, bad inputs. Oracles: scipy's linprog (largest feasible scale) and SLSQP
+scaling, flags, bad inputs; attitude first (the moments whole, each force axis on its
+own). Oracles: scipy's linprog (largest feasible scale) and SLSQP
 (least-effort allocation)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +13,7 @@ from scipy.optimize import linprog, minimize
 
 from rovpilot.vehicle import VehicleModel, load_preset, t200
 from rovpilot.vehicle.allocation import AllocationResult, Allocator
+from rovpilot.vehicle.loader import load_vehicle
 
 
 @pytest.fixture(scope="module", params=["paper-rov", "bluerov2-heavy"])
@@ -219,27 +223,54 @@ def test_bad_construction() -> None:
 
 # --- attitude first -----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["paper-rov", "bluerov2-heavy"])
-def test_attitude_first_keeps_the_moments_and_scales_the_forces(name: str) -> None:
-    params = load_preset(name)
+FITTED = str(Path(__file__).resolve().parents[1] / "data" / "sitl" / "ardusub-fitted.toml")
+
+
+@pytest.mark.parametrize("name", ["paper-rov", "bluerov2-heavy", FITTED])
+def test_attitude_first_keeps_the_moments_and_scales_each_force_axis(name: str) -> None:
+    params = load_preset(name) if name != FITTED else load_vehicle(name)
     first = Allocator.from_params(params, attitude_first=True)
     plain = Allocator.from_params(params)
     tau = np.array([400.0, -150.0, 120.0, 2.0, -3.0, 4.0])  # far beyond the thrusters
     res = first.allocate(tau)
+    check_limits(first, res)
     assert 0.0 < res.scale < 1.0
     np.testing.assert_allclose(res.tau_achieved[3:], tau[3:], atol=1e-6)  # moments whole
-    np.testing.assert_allclose(res.tau_achieved[:3], res.scale * tau[:3], rtol=1e-5,
-                               atol=1e-4)
+    k = res.tau_achieved[:3] / tau[:3]  # each force axis by its own fraction, sign kept
+    assert np.all(k > 0.0) and np.all(k <= 1.0 + 1e-9)
+    assert res.scale == pytest.approx(k.min())
     assert res.saturated.any()
-    # the largest such fraction: a little more does not fit
-    more = first.pinv @ np.concatenate([(res.scale + 1e-3) * tau[:3], tau[3:]])
-    assert first._least_null_move(more) is None
+    # no axis can have more with the others as they are (oracle: linprog)
+    for i in range(3):
+        if k[i] < 1.0 - 1e-6:
+            more = res.tau_achieved.copy()
+            more[i] += 1e-4 * tau[i]
+            assert largest_scale(first, more) < 1.0
     # the plain allocator scales the whole demand, moments too
     old = plain.allocate(tau)
     assert np.abs(old.tau_achieved[3:]).max() < np.abs(tau[3:]).max() * 0.999
     # inside the limits both agree exactly
     small = np.array([5.0, -2.0, 3.0, 0.1, -0.2, 0.3])
     np.testing.assert_allclose(first.allocate(small).thrust, plain.allocate(small).thrust)
+
+
+def test_attitude_first_heave_beyond_the_vertical_thrusters_leaves_surge_whole() -> None:
+    """Issue 19's case on the preset identified against ArduSub's SITL: a heave demand
+    beyond the four vertical units (depth noise through a stiff depth loop) with a
+    cruising surge and sway: surge and sway are met, heave takes what is left; scaled as
+    one vector (the plain allocator) surge lost half."""
+    params = load_vehicle(FITTED)
+    first = Allocator.from_params(params, attitude_first=True)
+    plain = Allocator.from_params(params)
+    tau = np.array([40.0, 10.0, -300.0, 1.0, -1.5, 2.0])
+    res = first.allocate(tau)
+    check_limits(first, res)
+    np.testing.assert_allclose(res.tau_achieved[[0, 1, 3, 4, 5]], tau[[0, 1, 3, 4, 5]],
+                               rtol=1e-3)
+    heave = res.tau_achieved[2] / tau[2]
+    assert 0.3 < heave < 0.7 and res.scale == pytest.approx(heave, rel=1e-3)
+    old = plain.allocate(tau)
+    assert old.tau_achieved[0] < 0.6 * tau[0]  # surge went with heave
 
 
 def test_attitude_first_with_moments_beyond_the_thrusters() -> None:

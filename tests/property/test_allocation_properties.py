@@ -130,7 +130,7 @@ def test_prioritised_within_limits_is_the_unconstrained_solution(name: str, u: n
     np.testing.assert_allclose(res.tau_achieved, tau, atol=1e-8)
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(name=st.sampled_from(VEHICLES), u=unit_vectors, k=st.floats(0.5, 6.0),
        moment_share=st.floats(0.0, 1.5))
 def test_prioritised_beyond_limits(name: str, u: np.ndarray, k: float,

@@ -131,7 +131,13 @@ def test_mission_on_ardusub_sitl(ardusub_port: int, mission: str, tmp_path: Path
     assert not a["events"]["failsafe"], a["events"]
     saturated = a["saturation"]["fraction"] if a["saturation"] else 0.0
     judged = ardusub_tracking(next(tmp_path.glob("*.mcap")))
-    print(f"{mission}: {json.dumps(judged)} saturated {100 * saturated:.2f} %")
+    # per thruster, per second: reversals of the PWM command's steps, and changes of
+    # direction across the ESC dead band
+    activity = a.get("thrusters") or {}
+    reversals = [round(r, 1) for r in activity.get("reversals_per_s", [])]
+    changes = [round(r, 2) for r in activity.get("direction_changes_per_s", [])]
+    print(f"{mission}: {json.dumps(judged)} saturated {100 * saturated:.2f} % "
+          f"PWM reversals/s {reversals} direction changes/s {changes}")
     assert judged["samples"] > 100, judged
     assert judged["cross_track_rms"] <= BAR_CROSS_TRACK, judged
     assert judged["depth_rms"] <= BAR_DEPTH, judged

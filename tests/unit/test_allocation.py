@@ -280,3 +280,18 @@ def test_attitude_first_with_moments_beyond_the_thrusters() -> None:
     assert 0.0 < res.scale < 1.0
     np.testing.assert_allclose(res.tau_achieved[:3], 0.0, atol=1e-6)  # no force left
     np.testing.assert_allclose(res.tau_achieved[3:], res.scale * tau[3:], atol=1e-6)
+
+
+def test_the_flight_stack_allocates_attitude_first() -> None:
+    """The default of every flight (daemon, sim, replay): prioritised, also after the
+    supply voltage moved enough to rebuild the allocator's limits."""
+    from rovpilot.pilot.stack import build_stack
+
+    stack = build_stack(load_preset("bluerov2-heavy"), vehicle_gains=False)
+    assert stack.allocator is not None and stack.allocator.attitude_first
+    supply = stack.supply()
+    supply.voltage = 12.0
+    assert supply.reallocations == 1 and supply.allocator.attitude_first
+    plain = build_stack(load_preset("bluerov2-heavy"), vehicle_gains=False,
+                        attitude_first=False)
+    assert not plain.allocator.attitude_first and not plain.supply(12.0).allocator.attitude_first

@@ -7,22 +7,23 @@ Method:
    f = f0 + N z changes no component of tau. Among the z that bring every thruster inside
    [-f_max_rev, f_max_fwd], take the one of least weighted effort (N is W-orthonormal, so
    that is the least |z|): an exact projection of the origin onto a small polygon, found by
-   enumerating the candidate active sets (precomputed linear maps, one matrix product).
-3. If no z does it, the demand is infeasible. By default tau is scaled along its own
-   direction to the largest feasible multiple s tau, s in [0, 1), by solving the small
-   linear programme max s subject to -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex
-   enumeration in n - 5 unknowns). With ``attitude_first`` (the flight stack's default:
-   ``pilot.stack.build_stack``) the allocation is prioritised instead: the moments
-   (K, M, N) are kept whole, and each force axis (X, Y, Z) is scaled on its own,
-   tau = (k_X X, k_Y Y, k_Z Z, K, M, N) with every k_i in [0, 1]: first the fraction
-   c_i each axis could have alone with the moments, then the largest common share s of
-   those (k_i = s c_i), then each axis in turn (X, Y, Z, twice) as far as it still goes
-   with the others as they are: a short sequence of 1-D line searches (the same vertex
-   enumeration, from the present allocation). So a heave demand beyond the vertical
-   thrusters no longer takes
-   surge and sway down with it. Only when the moments alone do not fit are they scaled
-   along their own direction, with no force. ``scale`` is then the smallest k_i (in that
-   last case, the moments' factor).
+   enumerating the candidate active sets (precomputed linear maps).
+3. If no z does it, the demand is infeasible. Plain (``attitude_first`` False, the
+   class's default): tau is scaled along its own direction to the largest feasible
+   multiple s tau, s in [0, 1), by solving the small linear programme max s subject to
+   -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex enumeration in n - 5 unknowns).
+   Attitude first (the flight stack's default: ``pilot.stack.build_stack``): the moments
+   (K, M, N) are kept whole and each force axis (X, Y, Z) is scaled on its own,
+   tau = (k_X X, k_Y Y, k_Z Z, K, M, N) with every k_i in [0, 1]: first the fraction c_i
+   each axis could have alone with the moments, then the largest common share s of those
+   (k_i = s c_i), then each axis in turn (X, Y, Z, twice) as far as it still goes with the
+   others as they are: a short sequence of 1-D line searches (the same vertex enumeration,
+   from the present allocation). So a heave demand beyond the vertical thrusters no longer
+   takes surge and sway down with it. Only when the moments alone do not fit are they
+   scaled along their own direction, with no force. ``scale`` is then the smallest k_i (in
+   that last case, the moments' factor).
+The enumerations run in compiled loops (numba) on work space allocated once per allocator,
+so an allocator is not to be shared between threads.
 The thrusters at a limit are flagged; the controller uses that for anti-windup. The
 supply-current limit comes right after, in ``rovpilot.pilot.step.ControlStep``, at the
 present supply voltage: when it scales the thrusts down, every thruster is flagged too.
@@ -266,7 +267,8 @@ def _limits(value: ArrayLike, n: int, name: str) -> FloatArray:
 
 
 class Allocator:
-    """Maps tau (6,) to thrusts (n,) within asymmetric limits, keeping tau's direction.
+    """Maps tau (6,) to thrusts (n,) within asymmetric limits, keeping tau's direction, or
+    with ``attitude_first`` the moments whole and each force axis scaled on its own.
 
     ``model_or_B``: a 6 x n thrust configuration matrix (tau = B f) or anything with a
     ``.B`` attribute (``VehicleModel``). ``f_max_fwd`` / ``f_max_rev``: forward and reverse

@@ -322,8 +322,12 @@ class Allocator:
         self.rigid.setflags(write=False)
         self._prepare_projection()
         self._prepare_lp()
-        # compile (or load) the kernels now, not in the first saturated period
+        # compile (or load) the kernels now, not in the first saturated period, with the
+        # argument types of every caller (the limits read-only, allocate_within's bounds
+        # writable: numba compiles each combination apart)
         self._prioritised(np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        self._vertex_search(None, np.ones(n))
+        self._least_null_move(np.zeros(n), self._lo.copy(), self._hi.copy())
 
     @classmethod
     def from_params(cls, params: VehicleParams, voltage: float | None = None,

@@ -7,15 +7,23 @@ Method:
    f = f0 + N z changes no component of tau. Among the z that bring every thruster inside
    [-f_max_rev, f_max_fwd], take the one of least weighted effort (N is W-orthonormal, so
    that is the least |z|): an exact projection of the origin onto a small polygon, found by
-   enumerating the candidate active sets (precomputed linear maps, one matrix product).
-3. If no z does it, the demand is infeasible: scale tau along its own direction to the
-   largest feasible multiple s tau, s in [0, 1), by solving the small linear programme
-   max s subject to -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex enumeration in
-   n - 5 unknowns). With ``attitude_first`` (opt-in: ``pilot.stack.build_stack``) the moments
-   (K, M, N) are kept whole and only the forces (X, Y, Z) are scaled, to the largest
-   fraction k that fits; only when the moments alone do not fit are they scaled along
-   their own direction, with no force. ``scale`` is then k (in that last case, the
-   moments' factor).
+   enumerating the candidate active sets (precomputed linear maps).
+3. If no z does it, the demand is infeasible. Plain (``attitude_first`` False, the
+   class's default): tau is scaled along its own direction to the largest feasible
+   multiple s tau, s in [0, 1), by solving the small linear programme max s subject to
+   -f_max_rev <= s f0 + N z <= f_max_fwd exactly (vertex enumeration in n - 5 unknowns).
+   Attitude first (the flight stack's default: ``pilot.stack.build_stack``): the moments
+   (K, M, N) are kept whole and each force axis (X, Y, Z) is scaled on its own,
+   tau = (k_X X, k_Y Y, k_Z Z, K, M, N) with every k_i in [0, 1]: first the fraction c_i
+   each axis could have alone with the moments, then the largest common share s of those
+   (k_i = s c_i), then each axis in turn (X, Y, Z, twice) as far as it still goes with the
+   others as they are: a short sequence of 1-D line searches (the same vertex enumeration,
+   from the present allocation). So a heave demand beyond the vertical thrusters no longer
+   takes surge and sway down with it. Only when the moments alone do not fit are they
+   scaled along their own direction, with no force. ``scale`` is then the smallest k_i (in
+   that last case, the moments' factor).
+The enumerations run in compiled loops (numba) on work space allocated once per allocator,
+so an allocator is not to be shared between threads.
 The thrusters at a limit are flagged; the controller uses that for anti-windup. The
 supply-current limit comes right after, in ``rovpilot.pilot.step.ControlStep``, at the
 present supply voltage: when it scales the thrusts down, every thruster is flagged too.
@@ -25,8 +33,9 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import TYPE_CHECKING, NamedTuple, cast
+from typing import TYPE_CHECKING, NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -41,7 +50,197 @@ BoolArray = NDArray[np.bool_]
 _REL_TOL = 1e-9  # relative tolerance on the thrust limits in the feasibility tests
 _FLAG_REL_TOL = 1e-6  # a thruster within this fraction of full thrust of a limit is 'at' it
 _MAX_CANDIDATES = 20000  # guard against enumerating huge null spaces (many thrusters)
-_BISECT_STEPS = 24  # attitude first: the force fraction to 2^-24 (6e-8)
+_PASSES = 2  # attitude first: passes of raising each force axis alone as far as it goes
+_RISE_MIN = 1e-9  # attitude first: a pass that raises no axis by more ends the passes
+
+
+@numba.njit(cache=True)
+def _null_move_kernel(proj: FloatArray, G: FloatArray, f0: FloatArray, lo: FloatArray,
+                      hi: FloatArray, tol: float, h: FloatArray, zc: FloatArray,
+                      z_out: FloatArray) -> bool:
+    """Least-|z| of the candidate moves z_c = proj[c] h, h = [hi - f0; f0 - lo], that keep
+    G z <= h (to ``tol``), into ``z_out``; False when none does. ``h``, ``zc``: work space
+    (2n, k)."""
+    n = f0.shape[0]
+    k = G.shape[1]
+    for i in range(n):
+        h[i] = hi[i] - f0[i]
+        h[n + i] = f0[i] - lo[i]
+    best = np.inf
+    for c in range(proj.shape[0]):
+        for j in range(k):
+            acc = 0.0
+            for r in range(2 * n):
+                acc += proj[c, j, r] * h[r]
+            zc[j] = acc
+        ok = True
+        for r in range(2 * n):
+            g = 0.0
+            for j in range(k):
+                g += G[r, j] * zc[j]
+            if g - h[r] > tol:
+                ok = False
+                break
+        if ok:
+            norm = 0.0
+            for j in range(k):
+                norm += zc[j] * zc[j]
+            if norm < best:
+                best = norm
+                for j in range(k):
+                    z_out[j] = zc[j]
+    return best < np.inf
+
+
+@numba.njit(cache=True)
+def _vertex_kernel(a: FloatArray, d: FloatArray, thr: NDArray[np.intp], sgn: FloatArray,
+                   q: FloatArray, b: FloatArray, num0: FloatArray, mpinv: FloatArray,
+                   N: FloatArray, lo: FloatArray, hi: FloatArray, tol: float,
+                   s_buf: FloatArray, z_buf: FloatArray, ok_buf: NDArray[np.bool_],
+                   rhs: FloatArray, z: FloatArray, z_out: FloatArray) -> float:
+    """max s with lo <= a + s d + N z <= hi over the candidate vertices (``_prepare_lp``),
+    ties in s broken by the least |z| (into ``z_out``); -1 when no vertex is feasible.
+    ``s_buf``, ``z_buf``, ``ok_buf`` (one row per candidate), ``rhs`` (k + 1), ``z`` (k):
+    work space."""
+    m, kk = thr.shape
+    k = kk - 1
+    n = a.shape[0]
+    num_max = 0.0
+    for c in range(m):  # numerators and denominators of Cramer's rule for s
+        num = num0[c]
+        den = 0.0
+        for j in range(kk):
+            t = thr[c, j]
+            num -= sgn[c, j] * a[t] * q[c, j]
+            den += sgn[c, j] * d[t] * q[c, j]
+        s_buf[c] = num
+        z_buf[c, 0] = den if k > 0 else 0.0
+        ok_buf[c] = True
+        if k == 0:
+            s_buf[c] = num / den if den != 0.0 else np.nan
+        num_max = max(num_max, abs(num))
+    threshold = 1e-12 * max(num_max, tol)
+    best = -np.inf
+    for c in range(m):
+        if k > 0:
+            num, den = s_buf[c], z_buf[c, 0]
+            if abs(den) <= threshold:
+                ok_buf[c] = False
+                continue
+            s = num / den
+        else:
+            s = s_buf[c]
+            if not np.isfinite(s):
+                ok_buf[c] = False
+                continue
+        if s < -1e-12 or s < best - 1e-12:  # cannot be (near) the largest: not checked
+            ok_buf[c] = False
+            continue
+        for j in range(kk):
+            t = thr[c, j]
+            rhs[j] = b[c, j] - sgn[c, j] * (a[t] + s * d[t])
+        for j in range(k):
+            acc = 0.0
+            for r in range(kk):
+                acc += mpinv[c, j, r] * rhs[r]
+            z[j] = acc
+        ok = True
+        for i in range(n):
+            f = a[i] + s * d[i]
+            for j in range(k):
+                f += N[i, j] * z[j]
+            if f - hi[i] > tol or lo[i] - f > tol:
+                ok = False
+                break
+        ok_buf[c] = ok
+        if ok:
+            s_buf[c] = s
+            for j in range(k):
+                z_buf[c, j] = z[j]
+            best = max(best, s)
+    if best == -np.inf:
+        return -1.0
+    least = np.inf
+    for c in range(m):
+        if ok_buf[c] and s_buf[c] >= best - 1e-12:
+            norm = 0.0
+            for j in range(k):
+                norm += z_buf[c, j] * z_buf[c, j]
+            if norm < least:
+                least = norm
+                for j in range(k):
+                    z_out[j] = z_buf[c, j]
+    return best
+
+
+@numba.njit(cache=True)
+def _step_kernel(a: FloatArray, d: FloatArray, proj: FloatArray, G: FloatArray,
+                 thr: NDArray[np.intp], sgn: FloatArray, q: FloatArray, b: FloatArray,
+                 num0: FloatArray, mpinv: FloatArray, N: FloatArray, lo: FloatArray,
+                 hi: FloatArray, tol: float, work: FloatArray, h: FloatArray, zc: FloatArray,
+                 s_buf: FloatArray, z_buf: FloatArray, ok_buf: NDArray[np.bool_],
+                 rhs: FloatArray, z: FloatArray, z_out: FloatArray) -> float:
+    """max s in [0, 1] with lo <= a + s d + N z <= hi for some z (``a`` fits): 1 when the
+    null-space projection fits a + d (the cheap test), else the vertex enumeration."""
+    for i in range(a.shape[0]):
+        work[i] = a[i] + d[i]
+    if proj.shape[0] > 0 and _null_move_kernel(proj, G, work, lo, hi, tol, h, zc, z_out):
+        return 1.0
+    s = _vertex_kernel(a, d, thr, sgn, q, b, num0, mpinv, N, lo, hi, tol, s_buf, z_buf,
+                       ok_buf, rhs, z, z_out)
+    return min(max(s, 0.0), 1.0)
+
+
+@numba.njit(cache=True)
+def _prioritised_kernel(fm: FloatArray, cols: FloatArray, want: NDArray[np.bool_],
+                        passes: int, rise_min: float, proj: FloatArray, G: FloatArray,
+                        work: FloatArray, h: FloatArray, zc: FloatArray,
+                        thr: NDArray[np.intp], sgn: FloatArray,
+                        q: FloatArray, b: FloatArray, num0: FloatArray, mpinv: FloatArray,
+                        N: FloatArray, lo: FloatArray, hi: FloatArray, tol: float,
+                        s_buf: FloatArray, z_buf: FloatArray, ok_buf: NDArray[np.bool_],
+                        rhs: FloatArray, z: FloatArray, z_out: FloatArray, base: FloatArray,
+                        d: FloatArray, k_out: FloatArray) -> None:
+    """The force fractions k (into ``k_out``, 3) of ``Allocator._prioritised`` for the
+    moments' thrusts ``fm`` (n, fitting) and the force axes' full demands ``cols``
+    (n x 3): each axis alone, the common share of those, then ``passes`` rounds of each
+    axis alone as far as it goes (1-D line searches by ``_vertex_kernel``).
+    ``base``, ``d`` (n): work space."""
+    n = fm.shape[0]
+    alone = np.zeros(3)
+    for i in range(3):
+        if want[i]:
+            for r in range(n):
+                d[r] = cols[r, i]
+            alone[i] = _step_kernel(fm, d, proj, G, thr, sgn, q, b, num0, mpinv, N, lo, hi,
+                                    tol, work, h, zc, s_buf, z_buf, ok_buf, rhs, z, z_out)
+    for r in range(n):
+        d[r] = cols[r, 0] * alone[0] + cols[r, 1] * alone[1] + cols[r, 2] * alone[2]
+    step = _step_kernel(fm, d, proj, G, thr, sgn, q, b, num0, mpinv, N, lo, hi, tol, work,
+                        h, zc, s_buf, z_buf, ok_buf, rhs, z, z_out)
+    for i in range(3):
+        k_out[i] = step * alone[i]
+    for r in range(n):
+        base[r] = fm[r] + step * d[r]
+    for _ in range(passes):
+        moved = False
+        for i in range(3):
+            if not want[i] or k_out[i] >= 1.0:
+                continue
+            gap = 1.0 - k_out[i]
+            for r in range(n):
+                d[r] = cols[r, i] * gap
+            step = _step_kernel(base, d, proj, G, thr, sgn, q, b, num0, mpinv, N, lo, hi,
+                                tol, work, h, zc, s_buf, z_buf, ok_buf, rhs, z, z_out)
+            if step > 0.0:
+                k_out[i] += step * gap
+                for r in range(n):
+                    base[r] += step * d[r]
+                moved = moved or step > rise_min
+        if not moved:
+            break
+    for i in range(3):
+        k_out[i] = min(k_out[i], 1.0)
 
 
 class AllocationResult(NamedTuple):
@@ -68,7 +267,8 @@ def _limits(value: ArrayLike, n: int, name: str) -> FloatArray:
 
 
 class Allocator:
-    """Maps tau (6,) to thrusts (n,) within asymmetric limits, keeping tau's direction.
+    """Maps tau (6,) to thrusts (n,) within asymmetric limits, keeping tau's direction, or
+    with ``attitude_first`` the moments whole and each force axis scaled on its own.
 
     ``model_or_B``: a 6 x n thrust configuration matrix (tau = B f) or anything with a
     ``.B`` attribute (``VehicleModel``). ``f_max_fwd`` / ``f_max_rev``: forward and reverse
@@ -122,6 +322,12 @@ class Allocator:
         self.rigid.setflags(write=False)
         self._prepare_projection()
         self._prepare_lp()
+        # compile (or load) the kernels now, not in the first saturated period, with the
+        # argument types of every caller (the limits read-only, allocate_within's bounds
+        # writable: numba compiles each combination apart)
+        self._prioritised(np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        self._vertex_search(None, np.ones(n))
+        self._least_null_move(np.zeros(n), self._lo.copy(), self._hi.copy())
 
     @classmethod
     def from_params(cls, params: VehicleParams, voltage: float | None = None,
@@ -163,8 +369,11 @@ class Allocator:
                 full[:, list(subset)] = Gs.T @ np.linalg.inv(gram)
                 maps.append(full)
         self._G = G
-        self._proj = np.vstack(maps) if maps else np.zeros((0, G.shape[0]))
+        self._proj = np.ascontiguousarray(
+            np.stack(maps) if maps else np.zeros((0, k, G.shape[0])))  # (candidates, k, 2n)
         self._n_cand = len(maps)
+        self._h = np.empty(G.shape[0])  # work space of the kernels
+        self._zc = np.empty(max(k, 1))
 
     def _prepare_lp(self) -> None:
         """Precomputed vertex candidates of max s (see ``_max_feasible_scale``).
@@ -197,12 +406,25 @@ class Allocator:
         b = np.where(sgn_arr > 0.0, self._hi[thr_arr], -self._lo[thr_arr])
         scale = max(float(np.abs(N).max()), 1.0) ** k if k else 1.0
         keep = np.abs(q).max(axis=1) > 1e-10 * scale  # M of full column rank
-        self._lp_thr = thr_arr[keep]
-        self._lp_sgn = sgn_arr[keep]
-        self._lp_q = q[keep]
-        self._lp_b = b[keep]
+        self._lp_thr = np.ascontiguousarray(thr_arr[keep])
+        self._lp_sgn = np.ascontiguousarray(sgn_arr[keep])
+        self._lp_q = np.ascontiguousarray(q[keep])
+        self._lp_b = np.ascontiguousarray(b[keep])
         self._lp_num = np.einsum("ij,ij->i", b[keep], q[keep])
-        self._lp_pinv = np.linalg.pinv(M[keep]) if k else np.zeros((int(keep.sum()), 0, 1))
+        self._lp_pinv = np.ascontiguousarray(
+            np.linalg.pinv(M[keep]) if k else np.zeros((int(keep.sum()), 0, 1)))
+        m = self._lp_thr.shape[0]
+        self._s_buf = np.empty(m)  # work space of the vertex kernel
+        self._z_buf = np.empty((m, max(k, 1)))
+        self._ok_buf = np.empty(m, dtype=np.bool_)
+        self._rhs = np.empty(k + 1)
+        self._zw = np.empty(max(k, 1))
+        self._zero = np.zeros(n)
+        self._base = np.empty(n)  # work space of the prioritised kernel
+        self._d = np.empty(n)
+        self._k = np.empty(3)
+        self._zo = np.empty(max(k, 1))
+        self._work = np.empty(n)
 
     # --- allocation ---------------------------------------------------------------------------
     @staticmethod
@@ -250,49 +472,46 @@ class Allocator:
         return AllocationResult(f, (f >= self._hi - flag) | (f <= self._lo + flag),
                                 self.B @ f, 1.0)
 
-    def _feasible(self, f0: FloatArray) -> bool:
-        """True when some null-space move puts ``f0`` inside the thrust limits."""
-        tol = self._tol
-        return bool(((f0 <= self._hi + tol) & (f0 >= self._lo - tol)).all()
-                    or self._least_null_move(f0) is not None)
-
-    def _forces_scaled(self, t: FloatArray) -> AllocationResult | None:
-        """Attitude first: the moments of ``t`` in full and the largest fraction k of its
-        forces that fits (bisection; feasibility is convex in k, and k = 0 fits when the
-        moments alone do), or None when the moments alone do not fit."""
-        moments = t.copy()
-        moments[:3] = 0.0
-        fm = self.pinv @ moments
-        if not self._feasible(fm):
+    def _prioritised(self, t: FloatArray) -> AllocationResult | None:
+        """Attitude first: the moments of ``t`` in full and each force axis i at the
+        largest fraction k_i that fits (module docstring), or None when the moments alone
+        do not fit. Bounded: at most 4 + 3 ``_PASSES`` line searches (one compiled kernel,
+        on precomputed matrices and work space), then the least-effort move."""
+        fm = self.pinv[:, 3:] @ t[3:]
+        if self._fit(fm) is None:
             return None
-        ff = self.pinv @ (t - moments)
-        lo_k, hi_k = 0.0, 1.0
-        for _ in range(_BISECT_STEPS):
-            mid = 0.5 * (lo_k + hi_k)
-            if self._feasible(fm + mid * ff):
-                lo_k = mid
-            else:
-                hi_k = mid
-        f = fm + lo_k * ff
-        z = self._least_null_move(f)
-        if z is not None:
-            f = f + self.null_space @ z
-        f = np.minimum(np.maximum(f, self._lo), self._hi)
+        cols = self.pinv[:, :3] * t[:3]  # (n, 3): each force axis's full demand
+        # the axes whose demand moves some thruster by more than the tolerance
+        want = np.abs(cols).max(axis=0) > self._tol
+        _prioritised_kernel(fm, cols, want, _PASSES, _RISE_MIN, self._proj, self._G,
+                            self._work, self._h, self._zc, self._lp_thr, self._lp_sgn,
+                            self._lp_q, self._lp_b, self._lp_num, self._lp_pinv,
+                            self.null_space, self._lo, self._hi, self._tol, self._s_buf,
+                            self._z_buf, self._ok_buf, self._rhs, self._zw, self._zo,
+                            self._base, self._d, self._k)
+        k = self._k.copy()
+        f0 = self.pinv @ np.concatenate([k * t[:3], t[3:]])
+        z = self._least_null_move(f0)  # the least effort for what is achieved
+        if z is None:  # at a degenerate vertex (round-off): the exact LP's point
+            s, z = self._vertex_search(None, f0)
+            f0 = s * f0
+        f = np.minimum(np.maximum(f0 + self.null_space @ z, self._lo), self._hi)
         flag = self._flag_tol
         saturated = (f >= self._hi - flag) | (f <= self._lo + flag)
-        return AllocationResult(f, saturated, self.B @ f, float(lo_k))
+        scale = float(k[want].min()) if want.any() else 1.0
+        return AllocationResult(f, saturated, self.B @ f, scale)
 
     def _saturated(self, t: FloatArray, f0: FloatArray) -> AllocationResult:
         hi, lo, flag = self._hi, self._lo, self._flag_tol
-        if self.attitude_first and self._least_null_move(f0) is None:
-            kept = self._forces_scaled(t)
+        z = self._least_null_move(f0)
+        if self.attitude_first and z is None:
+            kept = self._prioritised(t)
             if kept is not None:
                 return kept
             moments = t.copy()  # the moments alone do not fit: scale them, no forces
             moments[:3] = 0.0
             t, f0 = moments, self.pinv @ moments
         scale = 1.0
-        z = self._least_null_move(f0)
         if z is None:
             scale, z_vertex = self._max_feasible_scale(f0)
             # at the largest scale the feasible z form a point or a segment: prefer its
@@ -311,35 +530,36 @@ class Allocator:
         limits), or None. The candidate maps depend on N only, so any bounds work."""
         if self._n_cand == 0:
             return None
-        lo = self._lo if lo is None else lo
-        hi = self._hi if hi is None else hi
-        h = np.concatenate([hi - f0, f0 - lo])
-        k = self.null_space.shape[1]
-        Z = (self._proj @ h).reshape(self._n_cand, k)
-        ok = np.all(Z @ self._G.T - h <= self._tol, axis=1)
-        if not ok.any():
-            return None
-        norms = np.einsum("ij,ij->i", Z, Z)
-        norms[~ok] = np.inf
-        return cast(FloatArray, Z[int(np.argmin(norms))])
+        z = np.empty(self.null_space.shape[1])
+        found = _null_move_kernel(self._proj, self._G, f0, self._lo if lo is None else lo,
+                                  self._hi if hi is None else hi, self._tol, self._h,
+                                  self._zc, z)
+        return z if found else None
 
     def _max_feasible_scale(self, f0: FloatArray) -> tuple[float, FloatArray]:
         """max s in [0, 1] with lo <= s f0 + N z <= hi for some z: (s, z) by vertex
         enumeration (exact); ties in s are broken by the least |z| (least effort)."""
-        x = self._lp_sgn * f0[self._lp_thr]  # (m, k+1)
-        den = np.einsum("ij,ij->i", x, self._lp_q)
-        ok = np.abs(den) > 1e-12 * np.abs(self._lp_num).max()
-        s_all = self._lp_num[ok] / den[ok]
-        rhs = self._lp_b[ok] - s_all[:, None] * x[ok]
-        z_all = np.einsum("ijk,ik->ij", self._lp_pinv[ok], rhs)
-        f_all = s_all[:, None] * f0 + z_all @ self.null_space.T  # (m', n)
-        feasible = (np.all(f_all - self._hi <= self._tol, axis=1)
-                    & np.all(self._lo - f_all <= self._tol, axis=1) & (s_all >= 0.0))
-        if not feasible.any():  # cannot happen (the feasible set is a bounded polytope)
-            return 0.0, np.zeros(self.null_space.shape[1])
-        s_ok, z_ok = s_all[feasible], z_all[feasible]
-        s_best = float(s_ok.max())
-        near = s_ok >= s_best - 1e-12
-        z_near = z_ok[near]
-        pick = z_near[int(np.argmin(np.einsum("ij,ij->i", z_near, z_near)))]
-        return min(s_best, 1.0), pick
+        return self._vertex_search(None, f0)
+
+    def _fit(self, f0: FloatArray) -> FloatArray | None:
+        """A null-space move z that puts ``f0`` inside the limits, or None: the least one
+        when the feasible z form a polygon, else (a point or a segment, where the candidate
+        active sets are singular) the exact LP's."""
+        z = self._least_null_move(f0)
+        if z is not None:
+            return z
+        s, z = self._vertex_search(None, f0)
+        return z if s >= 1.0 - 1e-12 else None
+
+    def _vertex_search(self, a: FloatArray | None, d: FloatArray) -> tuple[float, FloatArray]:
+        """The vertex enumeration of ``_prepare_lp`` for max s with lo <= a + s d + N z <=
+        hi (a = None: zero), s not above 1: (s, z)."""
+        z = np.zeros(self.null_space.shape[1])
+        s = _vertex_kernel(self._zero if a is None else a, d, self._lp_thr, self._lp_sgn,
+                           self._lp_q, self._lp_b, self._lp_num, self._lp_pinv,
+                           self.null_space, self._lo, self._hi, self._tol, self._s_buf,
+                           self._z_buf, self._ok_buf, self._rhs, self._zw, z)
+        if s < 0.0:  # round-off only (s = 0 fits): stay where we are
+            z0 = None if a is None else self._least_null_move(a)
+            return 0.0, z if z0 is None else z0
+        return min(s, 1.0), z

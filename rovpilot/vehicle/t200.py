@@ -28,11 +28,13 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -263,17 +265,83 @@ def _out(arr: FloatArray) -> FloatArray | float:
     return float(arr) if arr.ndim == 0 else arr
 
 
+@numba.njit(cache=True)
+def _thrust_one(pwm: float, c: FloatArray) -> float:  # pragma: no cover - compiled
+    """F = sign(u) (a x + b x^2), x = max(|u| - d, 0), u = pwm - 1500 (pwm clamped to
+    1100..1900); ``c`` = (d, a, b) forward then reverse."""
+    u = min(max(pwm, PWM_MIN_US), PWM_MAX_US) - PWM_STOP_US
+    if u > 0.0:
+        x = max(abs(u) - c[0], 0.0)
+        return float(c[1] * x + c[2] * x * x)
+    if u < 0.0:
+        x = max(abs(u) - c[3], 0.0)
+        return float(-(c[4] * x + c[5] * x * x))
+    return 0.0
+
+
+@numba.njit(cache=True)
+def _pwm_one(force: float, c: FloatArray) -> float:  # pragma: no cover - compiled
+    """The inverse of ``_thrust_one`` (see ``pwm_from_thrust``)."""
+    j = 0 if force > 0.0 else 3
+    d, a, b = c[j], c[j + 1], c[j + 2]
+    mag = abs(force)
+    if mag < a + b:
+        return PWM_STOP_US
+    sign = 1.0 if force > 0.0 else -1.0
+    # x = (-a + sqrt(a^2 + 4 b F)) / (2 b), written without cancellation
+    x = 2.0 * mag / (a + math.sqrt(a * a + 4.0 * b * mag))
+    return PWM_STOP_US + sign * min(d + x, PWM_SPAN_US)
+
+
+@numba.njit(cache=True)
+def _curve_each(inverse: bool, x: FloatArray, coef: FloatArray,
+                out: FloatArray) -> bool:  # pragma: no cover - compiled
+    """``out[i]`` = the curve (``_pwm_one`` if ``inverse`` else ``_thrust_one``) of ``x[i]``
+    with the coefficients ``coef[i]`` (or ``coef[0]`` for all); False if some x is not
+    finite."""
+    one = coef.shape[0] == 1
+    for i in range(x.size):
+        v = x[i]
+        if not math.isfinite(v):
+            return False
+        c = coef[0] if one else coef[i]
+        out[i] = _pwm_one(v, c) if inverse else _thrust_one(v, c)
+    return True
+
+
+@functools.lru_cache(maxsize=256)
+def _curve_row(voltage: float) -> FloatArray:
+    """(d, a, b) forward then reverse at one voltage, shape (1, 6), read-only."""
+    row = np.array([_row_at(voltage)[1:7]])
+    row.setflags(write=False)
+    return row
+
+
+def _curve(inverse: bool, values: ArrayLike, voltage: ArrayLike,
+           what: str) -> FloatArray | float:
+    """``thrust_from_pwm`` (``inverse`` False) or ``pwm_from_thrust`` of ``values``."""
+    x = np.asarray(values, dtype=np.float64)
+    if type(voltage) is float or np.ndim(voltage) == 0:
+        v = float(voltage)  # type: ignore[arg-type]
+        if not math.isfinite(v):
+            raise ValueError(f"T200: voltage must be finite, got {voltage!r}")
+        shape, coef = x.shape, _curve_row(v)
+        flat = x.reshape(-1)
+    else:
+        volt = _finite(voltage, "voltage")
+        shape = np.broadcast_shapes(x.shape, volt.shape)
+        coef = np.broadcast_to(_coefficients(volt)[..., 1:7], (*shape, 6)).reshape(-1, 6)
+        flat = np.broadcast_to(x, shape).reshape(-1)
+    out = np.empty(flat.size)
+    if not _curve_each(inverse, np.ascontiguousarray(flat), np.ascontiguousarray(coef), out):
+        raise ValueError(f"T200: {what} must be finite, got {values!r}")
+    return _out(out.reshape(shape))
+
+
 def thrust_from_pwm(pwm_us: ArrayLike, voltage: ArrayLike) -> FloatArray | float:
     """Thrust (N, + = forward) of a T200 at PWM ``pwm_us`` (us, clamped to 1100..1900)
     and supply ``voltage`` (V). Broadcasts over arrays; scalars give a float."""
-    pwm = np.minimum(np.maximum(_finite(pwm_us, "pwm_us"), PWM_MIN_US), PWM_MAX_US)
-    volt = _finite(voltage, "voltage")
-    u = pwm - PWM_STOP_US
-    fwd = u > 0.0
-    coef = _coefficients(volt)
-    d, a, b = (_by_direction(coef, fwd, name) for name in ("d", "a", "b"))
-    x = np.maximum(np.abs(u) - d, 0.0)
-    return _out(np.sign(u) * (a * x + b * x * x))
+    return _curve(False, pwm_us, voltage, "pwm_us")
 
 
 def pwm_from_thrust(thrust_n: ArrayLike, voltage: ArrayLike) -> FloatArray | float:
@@ -283,16 +351,7 @@ def pwm_from_thrust(thrust_n: ArrayLike, voltage: ArrayLike) -> FloatArray | flo
     microsecond beyond the dead band gives (a + b) maps to 1500 us (stop); thrust beyond the
     limits maps to 1100 / 1900 us.
     """
-    force = _finite(thrust_n, "thrust_n")
-    volt = _finite(voltage, "voltage")
-    fwd = force > 0.0
-    coef = _coefficients(volt)
-    d, a, b = (_by_direction(coef, fwd, name) for name in ("d", "a", "b"))
-    mag = np.abs(force)
-    # x = (-a + sqrt(a^2 + 4 b F)) / (2 b), written without cancellation
-    x = 2.0 * mag / (a + np.sqrt(a * a + 4.0 * b * mag))
-    pwm = PWM_STOP_US + np.sign(force) * np.minimum(d + x, PWM_SPAN_US)
-    return _out(np.where(mag < a + b, PWM_STOP_US, pwm))
+    return _curve(True, thrust_n, voltage, "thrust_n")
 
 
 def thrust_limits(voltage: float) -> tuple[float, float]:

@@ -59,7 +59,7 @@ def attitude(t: float, a: AttitudeEstimate) -> mavlink.MAVLink_attitude_message:
 
 
 def _imu_fields(s: ImuSample) -> list[int]:
-    acc, gyro = s.accel_mg, s.gyro_mrad
+    acc, gyro = s.accel_mg.tolist(), s.gyro_mrad.tolist()  # Python floats round faster
     return [int16(acc[0]), int16(acc[1]), int16(acc[2]),
             int16(gyro[0]), int16(gyro[1]), int16(gyro[2]), 0, 0, 0]
 

@@ -131,19 +131,37 @@ class Imu:
     def measure(self, specific_force: ArrayLike, omega: ArrayLike) -> ImuSample:
         """Read the IMU given the true specific force (m/s^2) and body rates (rad/s)."""
         c = self.config
-        f = np.asarray(specific_force, dtype=float)[:3]
-        w = np.asarray(omega, dtype=float)[:3]
+        f = np.asarray(specific_force, dtype=float)[:3].tolist()
+        w = np.asarray(omega, dtype=float)[:3].tolist()
         z = self._noise.take(6)
-        a_true = f + self.accel_bias + c.accel_noise * z[:3]
-        g_true = w + self.gyro_bias + c.gyro_noise * z[3:]
-        a_counts = _quantize(a_true, c.accel_lsb, c.accel_max_counts)
-        g_counts = _quantize(g_true, c.gyro_lsb, c.gyro_max_counts)
+        zl = z.tolist()
+        a_lsb, g_lsb = c.accel_lsb, c.gyro_lsb
+        a_max, g_max = c.accel_max_counts, c.gyro_max_counts
+        # per element in plain floats: the numpy form's operations in its order, so the
+        # same bits, without eight-element numpy calls' overhead (this runs every period)
+        an, gn = c.accel_noise, c.gyro_noise
+        a_scaled = [(x + b + an * n) / a_lsb
+                    for x, b, n in zip(f, self.accel_bias.tolist(), zl[:3], strict=True)]
+        g_scaled = [(x + b + gn * n) / g_lsb
+                    for x, b, n in zip(w, self.gyro_bias.tolist(), zl[3:], strict=True)]
+        if not all(abs(v) < _EXACT for v in a_scaled + g_scaled):  # non-finite or huge
+            a_counts = _quantize(np.asarray(f) + self.accel_bias + an * z[:3], a_lsb, a_max)
+            g_counts = _quantize(np.asarray(w) + self.gyro_bias + gn * z[3:], g_lsb, g_max)
+        else:
+            a_counts = np.array([min(max(round(v), -a_max), a_max) for v in a_scaled],
+                                dtype=np.int64)
+            g_counts = np.array([min(max(round(v), -g_max), g_max) for v in g_scaled],
+                                dtype=np.int64)
         return ImuSample(
             accel_counts=a_counts,
             gyro_counts=g_counts,
-            accel=a_counts * c.accel_lsb,
-            gyro=g_counts * c.gyro_lsb,
+            accel=a_counts * a_lsb,
+            gyro=g_counts * g_lsb,
         )
+
+
+#: Below this magnitude a reading rounds to the same count in plain Python as in numpy.
+_EXACT = 2.0**62
 
 
 def _quantize(values: FloatArray, lsb: float, max_counts: int) -> IntArray:

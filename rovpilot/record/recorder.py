@@ -38,6 +38,7 @@ import contextlib
 import functools
 import math
 import os
+import struct
 import threading
 import time
 import weakref
@@ -46,6 +47,8 @@ from pathlib import Path
 from typing import IO, Any, Literal
 
 import msgspec
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from rovpilot.exceptions import RovpilotError
@@ -123,6 +126,66 @@ class _OpenFile:
     channels: dict[str, int] = field(default_factory=dict)
     sequences: dict[int, int] = field(default_factory=dict)
     written: int = 0
+    append: Any = None  # _MessageAppender, or None: the writer's own add_message
+
+
+#: An MCAP Message record's opcode, length, channel, sequence, log and publish time.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+
+
+class _MessageAppender:
+    """``Writer.add_message`` for a chunked writer in one pack and two buffer writes: the
+    same records, statistics and message index bytes as the library's per-field writes
+    (tests compare the files), at a fraction of its cost per message. Built only when the
+    writer has the parts it updates (``for_writer``), else the library's method is used."""
+
+    def __init__(self, writer: Writer) -> None:
+        self._stats = writer._Writer__statistics  # type: ignore[attr-defined]
+        self._chunk = writer._Writer__chunk_builder  # type: ignore[attr-defined]
+        self._finalize = writer._Writer__maybe_finalize_chunk  # type: ignore[attr-defined]
+        self._records = self._chunk.record_writer
+
+    @classmethod
+    def for_writer(cls, writer: Writer) -> _MessageAppender | None:
+        try:
+            appender = cls(writer)
+            stats, chunk = appender._stats, appender._chunk
+            if chunk is None or not all(hasattr(stats, a) for a in (
+                    "message_count", "message_start_time", "message_end_time",
+                    "channel_message_counts")) or not all(hasattr(chunk, a) for a in (
+                    "message_indices", "message_start_time", "message_end_time",
+                    "num_messages")) or not hasattr(appender._records, "_buffer"):
+                return None
+        except AttributeError:
+            return None
+        return appender
+
+    def __call__(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
+                 sequence: int) -> None:
+        stats, chunk = self._stats, self._chunk
+        if stats.message_count == 0:
+            stats.message_start_time = log_time
+        else:
+            stats.message_start_time = min(log_time, stats.message_start_time)
+        stats.message_end_time = max(log_time, stats.message_end_time)
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if chunk.num_messages == 0:
+            chunk.message_start_time = log_time
+        else:
+            chunk.message_start_time = min(chunk.message_start_time, log_time)
+        chunk.message_end_time = max(chunk.message_end_time, log_time)
+        index = chunk.message_indices.get(channel_id)
+        if not index:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                     records=[])
+        buffer = self._records._buffer  # replaced by a new one at every chunk's end
+        index.records.append((log_time, buffer.tell()))
+        chunk.num_messages += 1
+        buffer.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, 22 + len(data), channel_id, sequence,
+                                        log_time, publish_time))
+        buffer.write(data)
+        self._finalize()
 
 
 class Recorder:
@@ -406,7 +469,10 @@ class Recorder:
             f.channels[topic] = channel
         seq = f.sequences.get(channel, 0)
         f.sequences[channel] = seq + 1
-        f.writer.add_message(channel, log_time, data, publish_time, seq)
+        if f.append is not None:
+            f.append(channel, log_time, data, publish_time, seq)
+        else:
+            f.writer.add_message(channel, log_time, data, publish_time, seq)
         if self.live is not None:
             self._publish(topic, log_time, data)
         f.written += 1
@@ -456,7 +522,7 @@ class Recorder:
             **self._metadata,
         })
         self.paths.append(path)
-        self._file = _OpenFile(path, stream, writer)
+        self._file = _OpenFile(path, stream, writer, append=_MessageAppender.for_writer(writer))
         return self._file
 
     def _finish_file(self, reason: str) -> None:

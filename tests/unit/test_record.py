@@ -209,3 +209,34 @@ def test_forgotten_close_still_finishes_the_file(tmp_path: Path) -> None:
     reader = LogReader(tmp_path)
     assert len(reader.read_topics([tp.TIMING])[tp.TIMING]) == 100
     assert not reader.reports[0].recovered
+
+
+def test_message_appender_writes_the_library_s_bytes() -> None:
+    """The recorder's fast ``add_message`` gives the same file, byte for byte, as the mcap
+    library's own: records, chunk boundaries, message indexes and summary statistics."""
+    import io
+
+    from mcap.writer import CompressionType, Writer
+
+    from rovpilot.record.recorder import _MessageAppender
+
+    files = []
+    for fast in (False, True):
+        stream = io.BytesIO()
+        writer = Writer(stream, chunk_size=4096, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="test")
+        schema = writer.register_schema("s", "jsonschema", b"{}")
+        channels = [writer.register_channel(f"/c{i}", "json", schema) for i in range(3)]
+        append = _MessageAppender.for_writer(writer) if fast else writer.add_message
+        assert append is not None
+        for k in range(2000):  # several chunks; log times out of order within a chunk
+            t = 1_000_000 * k + (7919 * k) % 1_000_003
+            append(channels[k % 3], t, json.dumps({"k": k}).encode() * (k % 5 + 1),
+                   t + 17, k // 3)
+        writer.finish()
+        files.append(stream.getvalue())
+    assert files[0] == files[1]
+    summary = make_reader(io.BytesIO(files[1])).get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count == 2000
+    assert len(summary.chunk_indexes) > 3

@@ -143,8 +143,9 @@ class KernelController:
     def internal_state(self) -> dict[str, float | list[float]]:
         """Adaptive states and diagnostics by name, per DOF (see ``Controller``)."""
         out: dict[str, float | list[float]] = {}
+        rows = self._S.tolist()  # Python floats, the values float() gives, in one call
         for i, key in enumerate(self.STATE_NAMES + self.DIAG_NAMES):
-            out[key] = [float(v) for v in self._S[i]]
+            out[key] = rows[i]
         out["frozen"] = float(self._frozen)
         return out
 

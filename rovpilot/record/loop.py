@@ -144,7 +144,9 @@ class LoopRecorder:
         if tau is not None:
             rec.write(tp.WRENCH, t_ns, m.Wrench(t, tau, tau if tau_achieved is None
                                                 else tau_achieved))
-        flags = [] if saturated is None else [bool(s) for s in saturated]
+        flags = [] if saturated is None else (
+            saturated.tolist() if isinstance(saturated, np.ndarray) and saturated.dtype == bool
+            else [bool(s) for s in saturated])
         if thrust is not None:
             rec.write(tp.THRUSTER_COMMAND, t_ns, m.Thrusters(
                 t, thrust, [] if pwm is None else pwm, flags))

@@ -25,7 +25,7 @@ from rovpilot.mission import Mission
 from rovpilot.sim.closed_loop import ClosedLoop, RunAborted, RunResult, StepRecord
 from rovpilot.sim.sensor_suite import SensorSetup, SensorSuite
 from rovpilot.vehicle.disturbance import DisturbanceConfig, PerturbationConfig
-from rovpilot.world import Tank, contacts
+from rovpilot.world import Tank, contacts, face_gaps
 
 
 class CollisionError(RunAborted):
@@ -74,6 +74,10 @@ class FlightResult:
 def wall_contact(tank: Tank, eta: np.ndarray, size: tuple[float, ...]) -> str | None:
     """Which face the hull is through (the four walls and the floor; ``world.contacts``,
     as firmware_sim decides it), or None if clear. Breaking the surface is not a collision."""
+    gaps = face_gaps(tank, eta, size).tolist()
+    del gaps[4]  # the surface
+    if min(gaps) >= 0.0:  # every period but a collision's: clear of all five
+        return None
     through = [c for c in contacts(tank, eta, size) if c.face != "surface"]
     if not through:
         return None

@@ -5,6 +5,7 @@ in-process plant input and firmware_sim's servo outputs.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -43,5 +44,15 @@ def thrust_from_pulses(pulses: ArrayLike, voltage: float) -> FloatArray:
 def pulse_direction(pulses: ArrayLike) -> IntArray:
     """Direction each pulse width (us) turns a thruster: +1 above the dead band, -1 below
     it, 0 inside it (stopped)."""
-    u = np.asarray(pulses, dtype=np.float64) - NEUTRAL_US
-    return np.where(u > DEAD_BAND_US, 1, np.where(u < -DEAD_BAND_US, -1, 0)).astype(np.int64)
+    p = np.asarray(pulses, dtype=np.float64)
+    out = np.empty(p.shape, dtype=np.int64)
+    _directions(p.reshape(-1), out.reshape(-1))
+    return out
+
+
+@numba.njit(cache=True)
+def _directions(pulses: FloatArray, out: IntArray) -> None:  # pragma: no cover - compiled
+    """``pulse_direction`` of each element (one call a period: no numpy temporaries)."""
+    for i in range(pulses.size):
+        u = pulses[i] - NEUTRAL_US
+        out[i] = 1 if u > DEAD_BAND_US else (-1 if u < -DEAD_BAND_US else 0)

@@ -36,9 +36,9 @@ def pwm_command(thrust_n: ArrayLike, voltage: float) -> IntArray:
 def thrust_from_pulses(pulses: ArrayLike, voltage: float) -> FloatArray:
     """Thrust (N) of each T200 for ESC pulse widths (us); 0 (no pulse) gives 0 N."""
     p = np.asarray(pulses, dtype=np.float64)
-    valid = p >= MIN_VALID_PULSE_US
-    thrust = np.asarray(t200.thrust_from_pwm(np.where(valid, p, float(NEUTRAL_US)), voltage))
-    return np.where(valid, thrust, 0.0)
+    # no pulse is read as neutral, whose thrust is exactly 0 N
+    return np.asarray(t200.thrust_from_pwm(np.where(p >= MIN_VALID_PULSE_US, p,
+                                                    float(NEUTRAL_US)), voltage))
 
 
 def pulse_direction(pulses: ArrayLike) -> IntArray:

@@ -1,9 +1,10 @@
 """Per-period costs of the pieces around the controller step, each timed alone on the
-paper ROV: ``internal_state()``, ``Allocator.allocate`` (unsaturated and saturated
-demand), the thrusters' direction hold (``DirectionHold``: at cruise with nothing to hold,
-and with sway noise handed off to the other thrusters), ``t200.pwm_from_thrust`` and one
-navigator period (attitude, IMU, depth, DVL velocity, estimate). Used by ``rovpilot bench
-controller``."""
+paper ROV: ``internal_state()``, ``Allocator.allocate`` (unsaturated and saturated demand;
+and the flight stack's attitude-first allocation on the saturated demand and on one where
+only heave does not fit), the thrusters' direction hold (``DirectionHold``: at cruise with
+nothing to hold, and with sway noise handed off to the other thrusters),
+``t200.pwm_from_thrust`` and one navigator period (attitude, IMU, depth, DVL velocity,
+estimate). Used by ``rovpilot bench controller``."""
 
 from __future__ import annotations
 
@@ -61,10 +62,13 @@ def measure(model: Any, controller: Any, n: int) -> dict[str, Any]:
     controller.reset()
     controller.step(0.0, est, ref)
     alloc = Allocator.from_params(params)
+    first = Allocator.from_params(params, attitude_first=True)  # the flight stack's default
     volt = params.thrusters.voltage
     light = np.array([20.0, 5.0, 10.0, 0.5, 0.5, 2.0])  # N, N m: well inside the limits
     heavy = np.array([400.0, 150.0, 300.0, 5.0, 5.0, 60.0])  # beyond them: saturated
+    heave_beyond = np.array([20.0, 5.0, 300.0, 0.5, 0.5, 2.0])  # only heave does not fit
     sat_result = alloc.allocate(heavy)
+    first_result = first.allocate(heave_beyond)
     thrust = alloc.allocate(light).thrust
     nav = Navigator()
     nav.reset(0.0, np.array([5.0, 5.0, 2.0, 0.0, 0.0, 0.0]))
@@ -90,6 +94,10 @@ def measure(model: Any, controller: Any, n: int) -> dict[str, Any]:
         "internal_state": percentiles_us(lambda k: controller.internal_state(), n),
         "allocate": percentiles_us(lambda k: alloc.allocate(light), n),
         "allocate_saturated": percentiles_us(lambda k: alloc.allocate(heavy), n),
+        "allocate_attitude_first_saturated": percentiles_us(
+            lambda k: first.allocate(heavy), n),
+        "allocate_attitude_first_heave_beyond": percentiles_us(
+            lambda k: first.allocate(heave_beyond), n),
         "direction_hold": percentiles_us(hold_period("cruise"), n),
         "direction_hold_handoff": percentiles_us(hold_period("handoff"), n),
         "pwm_from_thrust": percentiles_us(lambda k: t200.pwm_from_thrust(thrust, volt), n),
@@ -97,6 +105,8 @@ def measure(model: Any, controller: Any, n: int) -> dict[str, Any]:
     }
     out: dict[str, Any] = {"component_calls": n,
                            "allocate_saturated_scale": float(sat_result.scale),
+                           "allocate_attitude_first_heave_beyond_scale":
+                               float(first_result.scale),
                            "direction_hold_handoff_fraction":
                                holds["handoff"][0].held_periods / (n + 1)}
     for name, stats in timings.items():

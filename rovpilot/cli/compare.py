@@ -31,9 +31,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--markdown", action="store_true", help="print markdown tables")
     add_engine_arguments(p)
-    p.add_argument("--gains", default=None,
-                   help="gain preset name or TOML file (default: the scenario's, e.g. "
-                        "tuned for paper-table2)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--gains", default=None,
+                       help="gain preset name or TOML file (default: the scenario's, e.g. "
+                            "tuned for paper-table2)")
+    which.add_argument("--gains-set", default=None, metavar="SET",
+                       help="per-controller presets SET-<vehicle>-<controller> (e.g. study: "
+                            "each controller tuned per vehicle on the same budget per gain); "
+                            "an ablation takes MDSMAC's, a controller without one the "
+                            "scenario's gains")
     p.add_argument("--controllers", nargs="+", default=None, help="subset of controllers")
     p.add_argument("--K", dest="K", nargs="+", type=nonnegative_float, default=None,
                    help="disturbance levels, >= 0 (default: the scenario's)")
@@ -83,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
     if args.protocol == "study":
         seeds = protocol.study_seeds(protocol.STUDY_SALT,
                                      args.study_seeds or protocol.STUDY_SEEDS)
-    jobs = [(scenario.name, c, K, s, gains, args.duration)
+    per_controller = (protocol.gains_for_set(args.gains_set, scenario.vehicle, controllers,
+                                             str(gains))
+                      if args.gains_set else {c: str(gains) for c in controllers})
+    jobs = [(scenario.name, c, K, s, per_controller[c], args.duration)
             for c in controllers for K in Ks for s in seeds]
     start = time.perf_counter()
     cases = run_on_engine(args, run_case_job, jobs, scenario.name)
@@ -92,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     results = sorted(aggregate(cases), key=lambda r: (r["K"], order[r["controller"]]))
     checks = report.check_bar(results) if scenario.bar else []
     missed = any(not c.passed for c in checks)
-    gains_used = {c: scenario.gains_override.get(c, str(gains)) for c in controllers}
+    gains_used = {c: scenario.gains_override.get(c, per_controller[c]) for c in controllers}
     stats = protocol.seed_statistics(cases) if args.protocol else []
     if args.json:
         out = {"scenario": scenario.name, "description": scenario.description,

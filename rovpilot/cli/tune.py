@@ -202,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
     text = tuning.gain_file(results, held, name=out_path.stem, command=command,
                             scenario=scenario, start=label, budget=args.budget,
                             batch=args.batch, search_seed=args.seed, K_values=K_values,
-                            limits=limits)
+                            limits=limits, budget_per_dim=args.budget_per_dim)
     if out_path.exists():
         backup = out_path.with_suffix(out_path.suffix + ".bak")
         out_path.replace(backup)

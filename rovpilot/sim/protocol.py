@@ -11,6 +11,12 @@ Statistics: ``seed_statistics`` reduces the cases of a comparison to, per (K,
 controller), the per-seed score (sum of the x, y, z MSE, m^2; +inf for a diverged,
 capsized or crashed run), its median, worst case and mean over seeds, and the number of
 seeds on which the controller has the lowest score (wins; a tie gives each a win).
+
+Gains: every controller is tuned per vehicle on the same budget per search coordinate
+(``rovpilot tune --budget-per-dim N``, development seeds only), one preset per vehicle and
+controller, ``<set>-<vehicle>-<controller>.toml`` beside the other presets (set ``study``).
+``gains_for_set`` picks them for a comparison; an ablation takes MDSMAC's (its gain
+table), and a controller with no preset in the set keeps the scenario's gains.
 """
 
 from __future__ import annotations
@@ -33,6 +39,31 @@ DEVELOPMENT_SEEDS: frozenset[int] = frozenset(
     {*range(0, 34), *range(101, 106), *range(211, 214), *range(301, 304)})
 #: Offsets at which a case derives further seeds from its seed (sensor suite, estimator).
 DERIVED_OFFSETS: tuple[int, ...] = (0, 1, 7919)
+
+
+#: The gain set of the study's tuned presets (``study-<vehicle>-<controller>.toml``).
+STUDY_GAINS_SET = "study"
+
+
+def gains_set_preset(gains_set: str, vehicle: str, controller: str) -> str:
+    """Name of ``controller``'s preset in ``gains_set`` for vehicle preset ``vehicle``
+    (an MDSMAC ablation reads MDSMAC's)."""
+    from rovpilot.control.gains import gain_table
+
+    return f"{gains_set}-{vehicle}-{gain_table(controller)}"
+
+
+def gains_for_set(gains_set: str, vehicle: str, controllers: Iterable[str],
+                  fallback: str) -> dict[str, str]:
+    """Per controller: its preset in ``gains_set`` when shipped, else ``fallback``."""
+    from rovpilot.control.gains import list_gain_presets
+
+    shipped = set(list_gain_presets())
+    out: dict[str, str] = {}
+    for c in controllers:
+        name = gains_set_preset(gains_set, vehicle, c)
+        out[c] = name if name in shipped else fallback
+    return out
 
 
 def is_development_seed(seed: int) -> bool:

@@ -410,27 +410,31 @@ def objective_text() -> str:
 
 def gain_file(results: list[SearchResult], held: Mapping[str, tuple[HeldOut, HeldOut]], *,
               name: str, command: str, scenario: Any, start: str, budget: int, batch: int,
-              search_seed: int, K_values: Iterable[float], limits: Limits) -> str:
+              search_seed: int, K_values: Iterable[float], limits: Limits,
+              budget_per_dim: int | None = None) -> str:
     """The gain preset file (TOML text) of a finished tuning run: one complete, unrounded
     gain table per controller (exactly the gains evaluated), and a ``[tuning]`` table with
     how they were found (``command``, ``scenario``, the ``start`` gains, search budget and
     seeds), the objective, bounds, weights and the scores (tuning and ``held``-out seeds,
-    start and best)."""
+    start and best). The file extends the ``start`` preset when that is a shipped preset
+    name (so a controller it has no table for keeps the start's gains), else ``default``."""
     import tomli_w
 
-    from rovpilot.control.gains import gains_to_toml_table
+    from rovpilot.control.gains import gains_to_toml_table, list_gain_presets
 
     held_out = tuple(scenario.seeds)
+    budget_text: dict[str, int] = ({"budget": budget} if budget_per_dim is None
+                                   else {"budget_per_dim": budget_per_dim})
     doc: dict[str, Any] = {
         "format": 1,
         "name": name,
         "description": (f"Gains from `{command}`: same search for every controller, tuning "
                         "seeds " + " ".join(map(str, scenario.tuning_seeds)) + ", held-out "
                         "seeds " + " ".join(map(str, held_out))),
-        "extends": "default",
+        "extends": start if start in list_gain_presets() else "default",
         "tuning": {
             "command": command, "scenario": scenario.name, "vehicle": scenario.vehicle,
-            "start": start, "budget": budget, "batch": batch,
+            "start": start, **budget_text, "batch": batch,
             "search_seed": search_seed, "tuning_seeds": list(scenario.tuning_seeds),
             "held_out_seeds": list(held_out), "K": list(K_values),
             "objective": objective_text(),

@@ -111,3 +111,22 @@ def test_study_presets_share_one_budget_per_dim_and_never_saw_a_study_seed() -> 
             (t["budget_per_dim"], t["batch"], t["search_seed"], tuple(t["K"]),
              tuple(t["tuning_seeds"]), t["scenario"], t["start"]))
     assert all(len(v) == 1 for v in by_vehicle.values()), by_vehicle
+
+
+def test_compare_flies_each_controller_on_its_gains_set_preset(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from rovpilot.cli import main
+
+    controllers = ("mdsmac", "mdsmac-no-h", "smc")
+    code = main(["compare", "vehicle-lat", "--gains-set", protocol.STUDY_GAINS_SET,
+                 "--controllers", *controllers, "--K", "0.1", "--seeds", "7",
+                 "--duration", "0.2", "--workers", "1", "--no-progress", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["gains"] == protocol.gains_for_set(protocol.STUDY_GAINS_SET, "paper-rov",
+                                                  controllers, "vehicle-paper-rov")
+    assert {r["controller"] for r in out["results"]} == set(controllers)
+    with pytest.raises(SystemExit):  # one gain choice at a time
+        main(["compare", "vehicle-lat", "--gains", "default", "--gains-set", "study"])

@@ -200,8 +200,10 @@ class Navigator:
             return None
         _, axis, face = min(faces)
         allow = c.range_heading_sigmas * c.heading_sigma
-        farthest = next(d for d, a, f in self.tank.face_distances(
-            origin, beam, max(half - allow, 0.0)) if a == axis and f == face)
+        farthest = next((d for d, a, f in self.tank.face_distances(
+            origin, beam, max(half - allow, 0.0)) if a == axis and f == face), None)
+        if farthest is None:  # a beam that far off would miss this face: ambiguous
+            return None
         nearest_other = min((d for d, a, f in self.tank.face_distances(origin, beam, half + allow)
                              if (a, f) != (axis, face)), default=math.inf)
         if nearest_other <= farthest + 3.0 * c.range_sigma:

@@ -205,3 +205,15 @@ def test_noise_meter_measures_white_noise_on_a_moving_signal() -> None:
     for k in range(2000):  # 10 Hz, a 0.5 m swing of 40 s period under 5 cm noise
         meter.add(0.5 * math.sin(2 * math.pi * k / 400.0) + rng.normal(0.0, 0.05))
     assert meter.sigma is not None and abs(meter.sigma - 0.05) < 0.01
+
+
+def test_an_echo_a_narrower_beam_would_miss_is_ambiguous_not_an_error() -> None:
+    """A 4 deg sonar just under the surface, pointing 1.8 deg down: its cone's upper edge
+    grazes the surface first, while the same beam narrowed by the heading allowance would
+    not reach the surface at all. That echo is ambiguous: rejected, not a crash (it stopped
+    a tuning run when a poor candidate flew the vehicle to the surface)."""
+    nav = Navigator(tank=cabin())
+    nav.reset(0.0, [5.0, 5.0, 0.001, 0.0, 0.0, 0.0])
+    tilt = math.radians(1.8)
+    assert not nav.update_range(0.1, 14.5, (math.cos(tilt), 0.0, math.sin(tilt)),
+                                beam_width=math.radians(4.0))

@@ -25,10 +25,10 @@ from rovpilot.record import messages as m
 from rovpilot.record.reader import LogReader
 from rovpilot.vehicle import esc
 
-# real time, alone after the rest in CI; one worker for every ArduSub module (their port
-# ranges come from one fixed list, test_ardusub_sitl._free_base_port)
+# real time; the module's tests on one worker, which may fly beside another ArduSub module
+# on the other worker (test_ardusub_sitl.booted_ardusub picks port ranges under a lock)
 pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.realtime,
-              pytest.mark.xdist_group("ardusub")]
+              pytest.mark.xdist_group("ardusub-signing")]
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "sitl"
 PERIOD = 1 / 50  # the daemon's default rate

@@ -23,10 +23,10 @@ import pytest
 
 from firmware_sim.client import stop_process
 
-# one worker runs them all, one after the other: each ArduSub takes the first free port
-# range from a fixed list (_free_base_port), which two at once could both pick
+# real time; the module's tests on one worker, which may fly beside another ArduSub module
+# on the other worker (booted_ardusub picks port ranges under a lock)
 pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.realtime,
-              pytest.mark.xdist_group("ardusub")]
+              pytest.mark.xdist_group("ardusub-sitl")]
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = REPO / "tests" / "data" / "sitl"
@@ -41,8 +41,12 @@ def _bundle() -> Path | None:
 
 
 def _free_base_port() -> int:
-    """A port P with P, P+2 and P+3 free on 127.0.0.1 (ArduSub SITL needs all three)."""
-    for base in range(5900, 6500, 10):
+    """A port P with P, P+2, P+3 and P-259 free on 127.0.0.1 (ArduSub SITL needs all four).
+    Each test worker searches its own part of the list first (two ArduSubs may boot at
+    once); ``booted_ardusub`` also holds ``_port_lock`` until its ArduSub listens."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw")
+    offset = 300 * (int(worker) % 2) if worker.isdigit() else 0
+    for base in [*range(5900 + offset, 6500, 10), *range(5900, 5900 + offset, 10)]:
         ok = True
         for p in (base, base + 2, base + 3, base - 259):
             with socket.socket() as s:
@@ -57,6 +61,21 @@ def _free_base_port() -> int:
 
 
 @contextlib.contextmanager
+def _port_lock() -> Iterator[None]:
+    """An exclusive lock (a file in the temporary folder) shared by every process of the
+    test run that boots an ArduSub: picking a port range and starting on it are one step."""
+    import fcntl
+    import tempfile
+
+    with open(Path(tempfile.gettempdir()) / "rovpilot-ardusub-ports.lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+@contextlib.contextmanager
 def booted_ardusub(workdir: Path | None = None) -> Iterator[int]:
     """ArduSub SITL on a free port range at sea level (home altitude 0: pressures then read
     like a real dive), real time, its workdir in ``workdir`` (None: the bundle's temporary
@@ -66,21 +85,26 @@ def booted_ardusub(workdir: Path | None = None) -> Iterator[int]:
     bundle = _bundle()
     if bundle is None:
         pytest.skip("ArduSub SITL bundle not found (set ROVPILOT_ARDUSUB_SITL to its folder)")
-    port = _free_base_port()
-    argv = [str(bundle / "run"), "--port", str(port), "--speedup", "1",
-            "--home", "-35.363262,149.165237,0,0"]
-    if workdir is not None:
-        argv += ["--workdir", str(workdir)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    with _port_lock():  # until this ArduSub listens: another boot then sees its ports taken
+        port = _free_base_port()
+        argv = [str(bundle / "run"), "--port", str(port), "--speedup", "1",
+                "--home", "-35.363262,149.165237,0,0"]
+        if workdir is not None:
+            argv += ["--workdir", str(workdir)]
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        try:
+            assert proc.stdout is not None
+            deadline = time.monotonic() + 60
+            buf = b""
+            while b"ardusub-sitl: ready" not in buf:
+                if time.monotonic() > deadline or proc.poll() is not None:
+                    pytest.fail(f"ArduSub SITL did not start: {buf.decode(errors='replace')}")
+                if select.select([proc.stdout], [], [], 0.5)[0]:
+                    buf += os.read(proc.stdout.fileno(), 4096)
+        except BaseException:
+            stop_process(proc, 15.0)
+            raise
     try:
-        assert proc.stdout is not None
-        deadline = time.monotonic() + 60
-        buf = b""
-        while b"ardusub-sitl: ready" not in buf:
-            if time.monotonic() > deadline or proc.poll() is not None:
-                pytest.fail(f"ArduSub SITL did not start: {buf.decode(errors='replace')}")
-            if select.select([proc.stdout], [], [], 0.5)[0]:
-                buf += os.read(proc.stdout.fileno(), 4096)
         yield port
     finally:
         stop_process(proc, 15.0)

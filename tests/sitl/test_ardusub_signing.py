@@ -25,10 +25,11 @@ from rovpilot.record import messages as m
 from rovpilot.record.reader import LogReader
 from rovpilot.vehicle import esc
 
-# real time; the module's tests on one worker, which may fly beside another ArduSub module
-# on the other worker (test_ardusub_sitl.booted_ardusub picks port ranges under a lock)
+# real time; one worker runs every ArduSub module, one after the other (an xdist group;
+# booted_ardusub also takes its port range under a lock, so a test run beside this one
+# cannot pick the same)
 pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.realtime,
-              pytest.mark.xdist_group("ardusub-signing")]
+              pytest.mark.xdist_group("ardusub")]
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "sitl"
 PERIOD = 1 / 50  # the daemon's default rate

@@ -23,10 +23,11 @@ import pytest
 
 from firmware_sim.client import stop_process
 
-# real time; the module's tests on one worker, which may fly beside another ArduSub module
-# on the other worker (booted_ardusub picks port ranges under a lock)
+# real time; one worker runs every ArduSub module, one after the other (an xdist group;
+# booted_ardusub also takes its port range under a lock, so a test run beside this one
+# cannot pick the same)
 pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.realtime,
-              pytest.mark.xdist_group("ardusub-sitl")]
+              pytest.mark.xdist_group("ardusub")]
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = REPO / "tests" / "data" / "sitl"

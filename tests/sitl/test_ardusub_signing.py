@@ -25,8 +25,9 @@ from rovpilot.record import messages as m
 from rovpilot.record.reader import LogReader
 from rovpilot.vehicle import esc
 
-# real time, alone after the rest in CI; one worker for every ArduSub module (their port
-# ranges come from one fixed list, test_ardusub_sitl._free_base_port)
+# real time; one worker runs every ArduSub module, one after the other (an xdist group;
+# booted_ardusub also takes its port range under a lock, so a test run beside this one
+# cannot pick the same)
 pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.realtime,
               pytest.mark.xdist_group("ardusub")]
 

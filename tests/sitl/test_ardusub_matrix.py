@@ -35,8 +35,9 @@ from rovpilot.record import messages as m
 from rovpilot.record import topics as tp
 from rovpilot.record.reader import LogReader
 
-# real time, alone after the rest in CI; one worker for every ArduSub module (their port
-# ranges come from one fixed list, test_ardusub_sitl._free_base_port)
+# real time: CI runs it in the real-time pass (one process, normal priority) beside the
+# niced rest; one worker for every ArduSub module (one xdist group), and booted_ardusub
+# picks each boot's port range under a lock
 pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.realtime,
               pytest.mark.xdist_group("ardusub"), pytest.mark.timeout(900)]
 

@@ -83,11 +83,13 @@ def test_daemon_flies_over_udp_and_serial(start_sim, tmp_path: Path, kind: str) 
 def test_sigusr1_pauses_and_sigusr2_resumes(tmp_path: Path) -> None:
     """While paused the reference holds still at rest; after resuming the mission carries
     on and still ends completed (the pause adds to the plan's length). In lockstep, so the
-    pause lasts however much vehicle time passes in a wall second."""
+    pause lasts however much vehicle time passes in three wall seconds."""
     with _daemon(str(MISSION), "--log", str(tmp_path)) as proc:
         time.sleep(1.0)  # into the depth run: moving down at 0.15 m/s
         proc.send_signal(signal.SIGUSR1)
-        time.sleep(1.0)
+        # three wall seconds of pause: in lockstep that is >= 0.5 s of vehicle time even at
+        # 0.2x real time, as a starved CI worker may run (a loaded machine gave 0.18 s in one)
+        time.sleep(3.0)
         proc.send_signal(signal.SIGUSR2)
         code = proc.wait(120)
     assert code == 0

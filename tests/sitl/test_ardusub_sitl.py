@@ -3,7 +3,9 @@ when its bundle is present: ``ROVPILOT_ARDUSUB_SITL`` names the bundle's folder 
 holding ``run``); by default ``shared/ardusub-sitl`` beside the repository is tried. Skipped
 with the reason when neither exists. ArduSub runs in real time (it has no lockstep), so the
 daemon schedules on its own clock; ArduSub's physics differ from the bluerov2-heavy preset
-(symmetric thrust curve, no added mass, stiffer restoring torque): a model-mismatch test.
+(symmetric thrust curve, no added mass, stiffer restoring torque). The flight flies the
+preset identify fitted on this SITL, whose thrust curve is still the T200's: a model
+mismatch as on a real vehicle; the service test only starts its mission and aborts it.
 """
 
 from __future__ import annotations
@@ -124,14 +126,17 @@ def test_daemon_starts_up_and_flies_on_ardusub_sitl(ardusub: int, tmp_path: Path
         'vehicle = "paper-rov"', 'vehicle = "bluerov2-heavy"').replace(
         "to = [15.0, 3.0]", "to = [8.0, 3.0]").replace("speed = 0.50", "speed = 0.30"))
     config = tmp_path / "daemon.toml"
-    # ArduSub's EKF has a horizontal position ~40 s after boot: wait for it, as on a dive.
-    # ArduSub SITL's depth sensor is noisy (~13 cm RMS at rest, measured by the daemon): the
-    # heave thrusters then chatter near their limits, so the sustained-saturation failsafe
-    # gets the length of the run; everything else keeps its vehicle limits.
-    config.write_text("[daemon]\nposition_wait_s = 90.0\nsaturation_limit_s = 60.0\n")
+    # ArduSub's EKF has a horizontal position ~40 s after boot: wait for it, as on a dive, and
+    # fuse it (with ArduSub's velocity alone the estimate drifts off it). The vehicle is the
+    # one identify fitted on this SITL, as an operator flies it (docs/vehicle.md): the
+    # bluerov2-heavy preset's geometry is not SIM_Submarine's, and on it this line ended on
+    # the tracking failsafe in a CI run (0.86 m off, the plan slowed to 0.2).
+    config.write_text("[daemon]\nposition_wait_s = 90.0\nuse_position = true\n"
+                      "use_velocity = false\n")
     proc = subprocess.run([sys.executable, "-m", "rovpilot", "run", str(mission), "--connect",
                            f"tcp:127.0.0.1:{ardusub}", "--configure", "--arm", "--config",
-                           str(config),
+                           str(config), "--vehicle", str(DATA / "ardusub-fitted.toml"),
+                           "--gains", str(DATA / "ardusub-fitted.gains.toml"),
                            "--log", str(tmp_path), "--json", "--no-progress"],
                           capture_output=True, text=True, timeout=240)
     result = json.loads(proc.stdout.strip().splitlines()[-1])

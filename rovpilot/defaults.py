@@ -5,3 +5,10 @@ from __future__ import annotations
 #: The vehicle preset a mission, the simulator, firmware_sim and the benches use when none
 #: is named.
 DEFAULT_VEHICLE = "paper-rov"
+
+#: Processes that decode a long log's chunks for `rovpilot analyze` at most (each takes one
+#: CPU; the analysis itself runs in the calling process).
+MAX_DECODE_WORKERS = 4
+#: Below this many bytes of wanted chunks a log is decoded in the calling process (starting
+#: the decoding processes costs about half a second).
+PARALLEL_DECODE_MIN_BYTES = 32 * 1024 * 1024

@@ -73,10 +73,11 @@ def checkpoint_offsets(span_s: float, hours: Sequence[float] | None) -> list[flo
 
 def analyze_run(
     paths: Iterable[str | os.PathLike[str]], checkpoint_hours: Sequence[float] | None = None,
-    progress: bool = False, keep_series: bool = False,
+    progress: bool = False, keep_series: bool = False, workers: int | None = None,
 ) -> tuple[dict[str, Any], Series]:
-    """All metrics of the run in ``paths``; returns (JSON-ready result, plot series)."""
-    reader = LogReader(paths)
+    """All metrics of the run in ``paths``; returns (JSON-ready result, plot series).
+    ``workers``: processes decoding a long log's chunks (``LogReader``'s)."""
+    reader = LogReader(paths, workers=workers)
     counts = reader.message_counts()
     wanted = [tp.REFERENCE, tp.TRUTH, tp.ESTIMATE, tp.CONTROL_INTERNAL, tp.THRUSTER_COMMAND,
               tp.TIMING]

@@ -1,6 +1,8 @@
 """Analysis benchmark on a real log: ``rovpilot analyze --json`` timed in a child process
 (with its peak RSS) on a run recorded by ``rovpilot sim`` (every topic a real run carries),
-either one given with ``--log`` or one flown here from ``--mission``."""
+either one given with ``--log`` or one flown here from ``--mission``; decoded in the one
+process (``--workers 1``) and by worker processes (``--workers N``), back to back in one
+run, with their ratio."""
 
 from __future__ import annotations
 
@@ -51,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "else the packaged line_arc_turn)")
     parser.add_argument("--duration", type=float,
                         help="without --log: seconds of the mission to fly (default: all)")
+    parser.add_argument("--workers", type=int,
+                        help="decoding processes of the parallel pass (default: analyze's, "
+                             "the CPUs this process may use, at most 4)")
 
 
 def _child(rss_file: Path, *argv: str) -> tuple[subprocess.CompletedProcess[str], float]:
@@ -71,8 +76,20 @@ def _fly(mission: str, duration: float | None, log: Path, rss_file: Path) -> flo
     return elapsed
 
 
+def _analyze(paths: list[Path], workers: int, rss_file: Path) -> tuple[dict[str, Any], float,
+                                                                        float]:
+    """(analyze's JSON, wall seconds, peak RSS in MB) with ``workers`` decoding processes."""
+    proc, elapsed = _child(rss_file, "analyze", *map(str, paths), "--json", "--no-progress",
+                           "--workers", str(workers))
+    if proc.returncode != 0:
+        raise RuntimeError(f"rovpilot analyze failed (exit {proc.returncode}); see stderr")
+    return json.loads(proc.stdout), elapsed, int(rss_file.read_text()) / 1024.0
+
+
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    from rovpilot.record.reader import LogReader, expand_run
+    from rovpilot.record.reader import LogReader, default_workers, expand_run
+
+    workers = args.workers or default_workers()
 
     with tempfile.TemporaryDirectory() as tmp:
         rss_file = Path(tmp) / "rss.txt"
@@ -88,12 +105,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         paths = expand_run([log])
         counts = LogReader(paths).message_counts()
         size = sum(p.stat().st_size for p in paths)
-        proc, elapsed = _child(rss_file, "analyze", *map(str, paths), "--json",
-                               "--no-progress")
-        if proc.returncode != 0:
-            raise RuntimeError(f"rovpilot analyze failed (exit {proc.returncode}); see stderr")
-        result = json.loads(proc.stdout)
-        rss_kb = int(rss_file.read_text())
+        result, alone_s, alone_mb = _analyze(paths, 1, rss_file)
+        shared, elapsed, rss_mb = _analyze(paths, workers, rss_file)
+    if shared != result:
+        raise RuntimeError(f"rovpilot analyze --workers {workers} gave another result than "
+                           "--workers 1")
     samples = int(result["samples"])
     span_s = float(result.get("duration_s") or 0.0)
     messages = sum(counts.values())
@@ -107,10 +123,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "samples_per_topic": samples,
         "vehicle_hours": span_s / 3600.0,
         "fly_s": flown_s,
+        "workers": workers,
         "analyze_s": elapsed,
         "analyze_us_per_sample": us_per_sample,
         "messages_per_s": messages / elapsed,
-        "analyze_peak_rss_mb": rss_kb / 1024.0,
+        "analyze_peak_rss_mb": rss_mb,
+        "one_process_s": alone_s,
+        "one_process_peak_rss_mb": alone_mb,
+        "workers_speedup": alone_s / elapsed,
         "bar": f"{BAR_SAMPLES} samples per topic (24 h at 50 Hz) within {BAR_S:g} s",
         # the shipped "24 h" wall run is 86,288 s (4,314,400 samples): judged against the bar
         "within_bar": (elapsed <= BAR_S) if samples >= 0.99 * BAR_SAMPLES else None,

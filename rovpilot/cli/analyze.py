@@ -6,8 +6,9 @@ import argparse
 import json
 import sys
 
-from rovpilot.cli.common import UserError, check_output_dir, check_output_file
+from rovpilot.cli.common import UserError, check_output_dir, check_output_file, positive_int
 from rovpilot.cli.runs import resolve_runs
+from rovpilot.defaults import MAX_DECODE_WORKERS, PARALLEL_DECODE_MIN_BYTES
 from rovpilot.exceptions import ExitCode
 
 
@@ -27,6 +28,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--checkpoints", metavar="H,H,...",
                         help="checkpoint hours (default 1,3,6,12,18,24, scaled to the same "
                              "fractions of a shorter run)")
+    parser.add_argument("--workers", type=positive_int, metavar="N",
+                        help="processes decoding a long log (default: the CPUs this "
+                             f"process may use, at most {MAX_DECODE_WORKERS}; 1: decode "
+                             "here; logs under "
+                             f"{PARALLEL_DECODE_MIN_BYTES // 2**20} MB are always decoded "
+                             "here)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
@@ -61,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             result, series = analyze_run(
                 files, hours, progress=not args.no_progress,
-                keep_series=plot_dir is not None or report is not None)
+                keep_series=plot_dir is not None or report is not None,
+                workers=args.workers)
         except (AnalysisError, LogReadError) as exc:
             print(f"rovpilot analyze: {exc}", file=sys.stderr)
             return ExitCode.FAILED

@@ -10,6 +10,12 @@ and copied into arrays preallocated from the summary's per-channel message count
 A file without summary (the recorder was killed) is read with ``mcap``'s
 ``NonSeekingReader`` up to the cut; ``FileReport`` says how many messages were recovered.
 Rolled files (``run_0000.mcap``, ``run_0001.mcap``, ...) are read in order as one run.
+
+A long indexed file's chunks can be decoded by worker processes (``workers``): each chunk
+is read, decompressed and decoded into arrays in a worker, starting from the columns known
+when it was handed out, and the batches come back in file order with the columns the
+decoder here would have given them (``_TopicDecoder.adopt``), so a consumer sees the same
+batches either way.
 """
 
 from __future__ import annotations
@@ -19,8 +25,10 @@ import json
 import operator
 import os
 import struct
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from concurrent.futures import BrokenExecutor, Executor, Future, ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import IO, Any
 
@@ -28,6 +36,7 @@ import msgspec
 import numpy as np
 from numpy.typing import NDArray
 
+from rovpilot.defaults import MAX_DECODE_WORKERS, PARALLEL_DECODE_MIN_BYTES
 from rovpilot.record.chunks import (
     ChunkError,
     ChunkRef,
@@ -44,6 +53,8 @@ from rovpilot.typedefs import FloatArray
 
 Progress = Callable[[int], None]
 _FALLBACK_BATCH = 4096
+#: Chunks in flight per decoding worker (bounds the memory of the parallel path).
+_CHUNKS_PER_WORKER = 3
 
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -154,11 +165,30 @@ class TopicArrays:
 # ------------------------------------------------------------------ decoding to columns
 
 
+#: What a column is, without its getter: (name, path, via_dict, width); a worker
+#: process rebuilds the column from it.
+ColumnSpec = tuple[str, tuple[Any, ...], bool, int]
+
+
 @dataclass(frozen=True)
 class _Column:
     name: str
-    getter: Callable[[Any], Any]
+    path: tuple[Any, ...]
+    via_dict: bool
     width: int  # 0: scalar
+    getter: Callable[[Any], Any] = field(init=False, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "getter", _getter(self.path, self.via_dict))
+
+    @property
+    def spec(self) -> ColumnSpec:
+        return (self.name, self.path, self.via_dict, self.width)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Shape of one row of the column's array."""
+        return () if self.width == 0 else (self.width,)
 
 
 def _is_number(v: Any) -> bool:
@@ -181,9 +211,9 @@ def _plan_columns(sample: Any, prefix: tuple[Any, ...] = (),
         path = (*prefix, key)
         dicty = via_dict or is_dict
         if _is_number(value):
-            out.append(_Column(".".join(map(str, path)), _getter(path, dicty), 0))
+            out.append(_Column(".".join(map(str, path)), path, dicty, 0))
         elif isinstance(value, (list, tuple)) and value and all(_is_number(v) for v in value):
-            out.append(_Column(".".join(map(str, path)), _getter(path, dicty), len(value)))
+            out.append(_Column(".".join(map(str, path)), path, dicty, len(value)))
         elif isinstance(value, (msgspec.Struct, dict)):
             out.extend(_plan_columns(value, path, dicty))
     return out
@@ -266,7 +296,8 @@ def decode_json(data: bytes, message_type: Any = None) -> Any:
 class _TopicDecoder:
     """Decodes batches of one topic's JSON payloads into column arrays."""
 
-    def __init__(self, topic: str, schema: str, wanted: Sequence[str] | None) -> None:
+    def __init__(self, topic: str, schema: str, wanted: Sequence[str] | None,
+                 known: Sequence[ColumnSpec] = ()) -> None:
         self.topic = topic
         self.schema = schema
         cls = type_for_schema(schema)
@@ -277,7 +308,7 @@ class _TopicDecoder:
             row_type = _restricted_struct(cls, self.wanted)
         self.row_type = row_type
         self.decoder = msgspec.json.Decoder(list[row_type])
-        self.columns: list[_Column] | None = None
+        self.columns: list[_Column] | None = [_Column(*c) for c in known] or None
 
     def decode(self, payload: bytes) -> dict[str, FloatArray]:
         try:
@@ -292,6 +323,32 @@ class _TopicDecoder:
         self.columns = [*(self.columns or []), *(
             c for c in _plan_batch(rows) if c.name not in known and self._wanted(c.name))]
         return {c.name: _column_values(rows, c) for c in self.columns}
+
+    def known(self) -> tuple[ColumnSpec, ...]:
+        """The columns planned so far (what a worker's decoder starts from)."""
+        return tuple(c.spec for c in self.columns or ())
+
+    def adopt(self, n: int, fields: dict[str, FloatArray], hint: Sequence[ColumnSpec],
+              used: Sequence[ColumnSpec]) -> dict[str, FloatArray] | None:
+        """A batch of ``n`` rows that a worker decoded starting from ``hint`` (an earlier
+        ``known()``; its columns then ``used``) as this decoder would decode it now, with
+        the new columns planned. None when that is not certain: a column planned since
+        ``hint`` differs from the worker's or the worker did not plan it (the batch is then
+        decoded again from ``known()``)."""
+        mine = {c.name: c for c in self.columns or ()}
+        theirs = {spec[0]: spec for spec in used}
+        hinted = {spec[0] for spec in hint}
+        for name, column in mine.items():
+            if name not in hinted and theirs.get(name) != column.spec:
+                return None
+        if any(name in mine and mine[name].spec != spec for name, spec in theirs.items()):
+            return None
+        out = {name: fields[name] if name in fields else np.full((n, *c.shape), np.nan)
+               for name, c in mine.items()}
+        added = [_Column(*spec) for spec in used if spec[0] not in mine]
+        self.columns = [*(self.columns or []), *added]
+        out.update((c.name, fields[c.name]) for c in added)
+        return out
 
     def _wanted(self, name: str) -> bool:
         return self.full_names is None or any(
@@ -315,6 +372,91 @@ def _restricted_struct(cls: type[msgspec.Struct], wanted: Sequence[str] | None) 
             fields.append((info.name, info.type))
     fields.sort(key=lambda f: len(f) > 2)  # required fields first
     return msgspec.defstruct(f"{cls.__name__}Columns", fields, gc=False)
+
+
+@dataclass(frozen=True)
+class _ChunkTask:
+    """One chunk of one file to decode in a worker: its wanted channels as (channel id,
+    topic, schema name, the topic decoder's columns when the chunk was handed out), in
+    channel order."""
+
+    path: str
+    ref: ChunkRef
+    channels: tuple[tuple[int, str, str, tuple[ColumnSpec, ...]], ...]
+    fields: dict[str, Sequence[str]] | None
+    validate_crcs: bool
+
+
+@dataclass(frozen=True)
+class _Decoded:
+    """One channel of a chunk decoded by a worker, with the columns its decoder used."""
+
+    channel: int
+    topic: str
+    schema: str
+    log_time: NDArray[np.int64]
+    publish_time: NDArray[np.int64]
+    fields: dict[str, FloatArray]
+    used: tuple[ColumnSpec, ...]
+
+
+def _decode_chunk(task: _ChunkTask) -> list[_Decoded]:
+    """A worker's job: the chunk's wanted channels, each decoded by a decoder that starts
+    from the columns the task carries."""
+    out: list[_Decoded] = []
+    with open(task.path, "rb") as stream:
+        records = read_chunk(stream, task.ref, task.validate_crcs)
+        indexes = read_message_indexes(stream, task.ref)
+    for cid, topic, schema, known in task.channels:
+        index = message_index(indexes, task.ref, cid)
+        if index.size == 0:
+            continue
+        spans = message_spans(records, index, cid, task.ref.offset)
+        wanted = None if task.fields is None else task.fields.get(topic)
+        decoder = _TopicDecoder(topic, schema, wanted, known)
+        fields = decoder.decode(join_payloads(records, spans))
+        out.append(_Decoded(cid, topic, schema, spans.log_time, spans.publish_time, fields,
+                            decoder.known()))
+    return out
+
+
+def default_workers() -> int:
+    """Decoding processes for a long log: the CPUs this process may run on, at most
+    ``MAX_DECODE_WORKERS``."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(MAX_DECODE_WORKERS, cpus))
+
+
+def _in_order(executor: Executor, tasks: Iterator[_ChunkTask | LogReadError],
+              window: int) -> Iterator[tuple[_ChunkTask, list[_Decoded]]]:
+    """(task, ``_decode_chunk`` result) over ``tasks`` in their order, at most ``window``
+    in flight (the next task is drawn only after a result was taken, so it sees the state
+    that result left); an error in the task stream is raised when its turn comes."""
+    pending: deque[tuple[_ChunkTask, Future[list[_Decoded]]] | LogReadError] = deque()
+
+    def top_up() -> None:
+        while len(pending) < window:
+            task = next(tasks, None)
+            if task is None:
+                return
+            pending.append(task if isinstance(task, LogReadError)
+                           else (task, executor.submit(_decode_chunk, task)))
+
+    top_up()
+    try:
+        while pending:
+            head = pending.popleft()
+            if isinstance(head, LogReadError):
+                raise head
+            yield head[0], head[1].result()
+            top_up()
+    finally:
+        for item in pending:
+            if not isinstance(item, LogReadError):
+                item[1].cancel()
 
 
 # ------------------------------------------------------------------ accumulation
@@ -370,15 +512,22 @@ class LogReader:
     """A run of one or more MCAP files (in the given order) read topic-wise into arrays.
 
     ``reports`` fills in as files are read (one ``FileReport`` per file). Chunk CRCs are
-    checked while reading unless ``validate_crcs`` is False (about 10 % faster).
+    checked while reading unless ``validate_crcs`` is False (about 10 % faster). ``workers``
+    processes decode the chunks of indexed files when the wanted chunks come to at least
+    ``parallel_min_bytes`` (compressed; default ``PARALLEL_DECODE_MIN_BYTES``), ``workers``
+    defaults to ``default_workers()``, 1 decodes everything in this process.
     """
 
     def __init__(self, paths: Iterable[str | os.PathLike[str]] | str | os.PathLike[str],
-                 *, validate_crcs: bool = True) -> None:
+                 *, validate_crcs: bool = True, workers: int | None = None,
+                 parallel_min_bytes: int | None = None) -> None:
         if isinstance(paths, (str, os.PathLike)):
             paths = [paths]
         paths = list(paths)
         self.validate_crcs = validate_crcs
+        self.workers = default_workers() if workers is None else max(1, int(workers))
+        self.parallel_min_bytes = (PARALLEL_DECODE_MIN_BYTES if parallel_min_bytes is None
+                                   else parallel_min_bytes)
         self.reports: list[FileReport] = []
         self._summaries: dict[Path, Any] = {}
         found = expand_run(paths)
@@ -451,6 +600,36 @@ class LogReader:
     ) -> Iterator[TopicArrays]:
         """Batches (one per chunk and topic, in file order) of the wanted topics."""
         wanted = set(topics)
+        executor = None
+        if self.workers > 1 and self._wanted_chunk_bytes(wanted) >= self.parallel_min_bytes:
+            import multiprocessing
+
+            # not fork: the caller may have threads (a progress bar, a recorder's writer)
+            method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() \
+                else "spawn"
+            executor = ProcessPoolExecutor(
+                self.workers, mp_context=multiprocessing.get_context(method))
+        try:
+            yield from self._batches(wanted, fields, progress, executor)
+        finally:
+            if executor is not None:
+                executor.shutdown(wait=True, cancel_futures=True)
+
+    def _wanted_chunk_bytes(self, wanted: set[str]) -> int:
+        """Compressed bytes of the indexed chunks that hold a wanted topic."""
+        total = 0
+        for path in self.paths:
+            s = self.summary(path)
+            if s is None or not s.chunk_indexes:
+                continue
+            ids = {cid for cid, ch in s.channels.items() if ch.topic in wanted}
+            total += sum(ci.chunk_length for ci in s.chunk_indexes
+                         if ids.intersection(ci.message_index_offsets))
+        return total
+
+    def _batches(self, wanted: set[str], fields: dict[str, Sequence[str]] | None,
+                 progress: Progress | None, executor: Executor | None,
+                 ) -> Iterator[TopicArrays]:
         decoders: dict[str, _TopicDecoder] = {}
         self.reports = []
         for path in self.paths:
@@ -459,7 +638,10 @@ class LogReader:
             self.reports.append(report)
             read: dict[str, int] = {}
             with open(path, "rb") as stream:
-                if summary is not None and summary.chunk_indexes:
+                if summary is not None and summary.chunk_indexes and executor is not None:
+                    batches = self._indexed_parallel(path, summary, wanted, fields, decoders,
+                                                     executor)
+                elif summary is not None and summary.chunk_indexes:
                     batches = self._indexed(stream, summary, wanted, fields, decoders)
                 elif summary is not None and summary.statistics is not None \
                         and not summary.statistics.message_count:
@@ -475,7 +657,7 @@ class LogReader:
                         yield batch
                 except (ChunkError, msgspec.DecodeError) as exc:
                     raise LogReadError(f"{path}: {exc} (see `rovpilot log check`)") from exc
-                except LogReadError:
+                except (LogReadError, BrokenExecutor):  # the latter: a worker died
                     raise
                 except Exception as exc:  # any other damage the index walk trips on
                     raise _damaged(path, exc) from exc
@@ -546,6 +728,51 @@ class LogReader:
                 dec = _decoder_for(decoders, ch.topic, schema, fields)
                 yield TopicArrays(ch.topic, schema, spans.log_time, spans.publish_time,
                                   dec.decode(join_payloads(records, spans)))
+
+    def _indexed_parallel(self, path: Path, summary: Any, wanted: set[str],
+                          fields: dict[str, Sequence[str]] | None,
+                          decoders: dict[str, _TopicDecoder], executor: Executor,
+                          ) -> Iterator[TopicArrays]:
+        """``_indexed`` with the chunks decoded by ``executor``'s workers, in order, and
+        each batch made what ``decoders`` would have made of it (``_TopicDecoder.adopt``;
+        decoded again here in the rare case a column changed while the chunk was out)."""
+        channels = {cid: ch for cid, ch in summary.channels.items() if ch.topic in wanted}
+
+        def tasks() -> Iterator[_ChunkTask | LogReadError]:
+            for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                present = sorted(cid for cid in ci.message_index_offsets if cid in channels)
+                if not present:
+                    continue
+                todo = []
+                for cid in present:
+                    ch = channels[cid]
+                    if ch.schema_id and ch.schema_id not in summary.schemas:
+                        yield LogReadError(
+                            f"channel {cid} ({ch.topic}) refers to schema {ch.schema_id}, "
+                            "which the file does not have (damaged summary; see "
+                            "`rovpilot log check`)")
+                        return
+                    schema = summary.schemas[ch.schema_id].name if ch.schema_id else ""
+                    known = _decoder_for(decoders, ch.topic, schema, fields).known()
+                    todo.append((cid, ch.topic, schema, known))
+                ref = ChunkRef(ci.chunk_start_offset, ci.chunk_length, ci.message_start_time,
+                               ci.message_end_time, dict(ci.message_index_offsets),
+                               ci.message_index_length, ci.compression, ci.uncompressed_size)
+                yield _ChunkTask(str(path), ref, tuple(todo), fields, self.validate_crcs)
+
+        for task, decoded in _in_order(executor, tasks(), _CHUNKS_PER_WORKER * self.workers):
+            hints = {cid: known for cid, _, _, known in task.channels}
+            for d in decoded:
+                decoder = decoders[d.topic]
+                columns = decoder.adopt(len(d.log_time), d.fields, hints[d.channel], d.used)
+                if columns is None:  # decode this channel again, as of now
+                    again = replace(task, channels=tuple(
+                        (cid, topic, schema, decoder.known())
+                        for cid, topic, schema, _ in task.channels if cid == d.channel))
+                    (d,) = _decode_chunk(again)
+                    columns = decoder.adopt(len(d.log_time), d.fields, decoder.known(), d.used)
+                    assert columns is not None  # decoded from the decoder's own columns
+                yield TopicArrays(d.topic, d.schema, d.log_time, d.publish_time, columns)
 
     def _recover(self, stream: IO[bytes], wanted: set[str],
                  fields: dict[str, Sequence[str]] | None, decoders: dict[str, _TopicDecoder],

@@ -38,7 +38,8 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
                 "write_us_p50", "write_us_p99", "writer_msgs_per_s", "bytes_per_message"]),
     "analyze": (["--duration", "3"],  # run outside a checkout: the packaged mission
                 ["analyze_s", "analyze_us_per_sample", "samples_per_topic", "messages",
-                 "messages_per_s", "analyze_peak_rss_mb", "fly_s", "file_mb"]),
+                 "messages_per_s", "analyze_peak_rss_mb", "fly_s", "file_mb", "one_process_s",
+                 "workers_speedup", "workers"]),
     "daemon": (["--mission", str(ROOT / "tests" / "data" / "sitl" / "speed_z_0.15.toml"),
                 "--realtime-s", "3"],
                ["lockstep_period_total_p50_ms", "lockstep_period_total_p99_ms",

@@ -73,10 +73,11 @@ def checkpoint_offsets(span_s: float, hours: Sequence[float] | None) -> list[flo
 
 def analyze_run(
     paths: Iterable[str | os.PathLike[str]], checkpoint_hours: Sequence[float] | None = None,
-    progress: bool = False, keep_series: bool = False, workers: int | None = None,
+    progress: bool = False, keep_series: bool = False, workers: int = 1,
 ) -> tuple[dict[str, Any], Series]:
     """All metrics of the run in ``paths``; returns (JSON-ready result, plot series).
-    ``workers``: processes decoding a long log's chunks (``LogReader``'s)."""
+    ``workers``: processes decoding a long log's chunks (``LogReader``'s; the same result
+    with any number)."""
     reader = LogReader(paths, workers=workers)
     counts = reader.message_counts()
     wanted = [tp.REFERENCE, tp.TRUTH, tp.ESTIMATE, tp.CONTROL_INTERNAL, tp.THRUSTER_COMMAND,

@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     """Analyse each run; 0 ok, 1 a log is damaged, 2 bad arguments or unusable input."""
     from rovpilot.analysis.run import AnalysisError, analyze_run
     from rovpilot.analysis.table import format_table, json_safe
-    from rovpilot.record.reader import LogReadError
+    from rovpilot.record.reader import LogReadError, default_workers
 
     hours = _hours(args.checkpoints)
     plot_dir = check_output_dir(args.plot, "--plot") if args.plot else None
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             result, series = analyze_run(
                 files, hours, progress=not args.no_progress,
                 keep_series=plot_dir is not None or report is not None,
-                workers=args.workers)
+                workers=args.workers or default_workers())
         except (AnalysisError, LogReadError) as exc:
             print(f"rovpilot analyze: {exc}", file=sys.stderr)
             return ExitCode.FAILED

@@ -163,6 +163,7 @@ def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, durati
     from rovpilot.analysis.run import analyze_run
     from rovpilot.analysis.table import format_table, json_safe
     from rovpilot.exceptions import ConfigError
+    from rovpilot.record.reader import default_workers
     from rovpilot.record.recorder import RecorderError
     from rovpilot.sim.mission_run import fly_mission
 
@@ -208,6 +209,6 @@ def _fly(args: argparse.Namespace, mission: Any, options: Any, log: Path, durati
               file=sys.stderr)
     if flight.dropped:
         print(f"warning: the recorder dropped {flight.dropped} samples", file=sys.stderr)
-    result, _ = analyze_run(flight.log_paths, progress=False)
+    result, _ = analyze_run(flight.log_paths, progress=False, workers=default_workers())
     print(json.dumps(json_safe(result)) if args.json else format_table(result))
     return ExitCode.FAILED if failed else ExitCode.OK

@@ -20,6 +20,7 @@ batches either way.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import operator
@@ -53,8 +54,10 @@ from rovpilot.typedefs import FloatArray
 
 Progress = Callable[[int], None]
 _FALLBACK_BATCH = 4096
-#: Chunks in flight per decoding worker (bounds the memory of the parallel path).
-_CHUNKS_PER_WORKER = 3
+#: Chunks handed to a decoding worker at once (one round trip each: about a millisecond
+#: of overhead) and such hand-outs in flight per worker (bound the parallel path's memory).
+_CHUNKS_PER_TASK = 8
+_TASKS_PER_WORKER = 2
 
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -257,7 +260,7 @@ def _getter(path: tuple[Any, ...], via_dict: bool) -> Callable[[Any], Any]:
 
 
 def _column_values(rows: Sequence[Any], col: _Column) -> FloatArray:
-    values = [col.getter(r) for r in rows]
+    values = list(map(col.getter, rows))
     try:
         if col.width == 0:
             arr = np.array(values, dtype=np.float64)
@@ -359,6 +362,13 @@ def _restricted_struct(cls: type[msgspec.Struct], wanted: Sequence[str] | None) 
     """A Struct type decoding only ``wanted`` fields of ``cls`` (all when None)."""
     if wanted is None:
         return cls
+    return _restricted(cls, tuple(wanted))
+
+
+@functools.lru_cache(maxsize=256)
+def _restricted(cls: type[msgspec.Struct], wanted: tuple[str, ...]) -> Any:
+    """``_restricted_struct``'s type, made once per process (a worker decodes every chunk
+    with a decoder of its own)."""
     fields = []
     for info in msgspec.structs.fields(cls):
         if info.name not in wanted:
@@ -430,20 +440,36 @@ def default_workers() -> int:
     return max(1, min(MAX_DECODE_WORKERS, cpus))
 
 
+def _decode_chunks(tasks: Sequence[_ChunkTask]) -> list[list[_Decoded]]:
+    """``_decode_chunk`` of each task: one worker round trip for several chunks."""
+    return [_decode_chunk(task) for task in tasks]
+
+
 def _in_order(executor: Executor, tasks: Iterator[_ChunkTask | LogReadError],
-              window: int) -> Iterator[tuple[_ChunkTask, list[_Decoded]]]:
-    """(task, ``_decode_chunk`` result) over ``tasks`` in their order, at most ``window``
-    in flight (the next task is drawn only after a result was taken, so it sees the state
-    that result left); an error in the task stream is raised when its turn comes."""
-    pending: deque[tuple[_ChunkTask, Future[list[_Decoded]]] | LogReadError] = deque()
+              workers: int) -> Iterator[tuple[_ChunkTask, list[_Decoded]]]:
+    """(task, ``_decode_chunk`` result) over ``tasks`` in their order, handed out
+    ``_CHUNKS_PER_TASK`` at a time with ``_TASKS_PER_WORKER`` hand-outs per worker in
+    flight (the next is drawn only after a result was taken, so it sees the state that
+    result left); an error in the task stream is raised when its turn comes."""
+    pending: deque[tuple[list[_ChunkTask], Future[list[list[_Decoded]]]] | LogReadError] \
+        = deque()
+    exhausted = False
 
     def top_up() -> None:
-        while len(pending) < window:
-            task = next(tasks, None)
-            if task is None:
-                return
-            pending.append(task if isinstance(task, LogReadError)
-                           else (task, executor.submit(_decode_chunk, task)))
+        nonlocal exhausted
+        while not exhausted and len(pending) < _TASKS_PER_WORKER * workers:
+            group: list[_ChunkTask] = []
+            error = None
+            while len(group) < _CHUNKS_PER_TASK:
+                task = next(tasks, None)
+                if task is None or isinstance(task, LogReadError):
+                    exhausted, error = True, task
+                    break
+                group.append(task)
+            if group:
+                pending.append((group, executor.submit(_decode_chunks, group)))
+            if error is not None:
+                pending.append(error)
 
     top_up()
     try:
@@ -451,7 +477,8 @@ def _in_order(executor: Executor, tasks: Iterator[_ChunkTask | LogReadError],
             head = pending.popleft()
             if isinstance(head, LogReadError):
                 raise head
-            yield head[0], head[1].result()
+            group, future = head
+            yield from zip(group, future.result(), strict=True)
             top_up()
     finally:
         for item in pending:
@@ -512,20 +539,23 @@ class LogReader:
     """A run of one or more MCAP files (in the given order) read topic-wise into arrays.
 
     ``reports`` fills in as files are read (one ``FileReport`` per file). Chunk CRCs are
-    checked while reading unless ``validate_crcs`` is False (about 10 % faster). ``workers``
-    processes decode the chunks of indexed files when the wanted chunks come to at least
-    ``parallel_min_bytes`` (compressed; default ``PARALLEL_DECODE_MIN_BYTES``), ``workers``
-    defaults to ``default_workers()``, 1 decodes everything in this process.
+    checked while reading unless ``validate_crcs`` is False (about 10 % faster). With
+    ``workers`` > 1 (e.g. ``default_workers()``), that many processes decode the chunks of
+    indexed files when the wanted chunks come to at least ``parallel_min_bytes``
+    (compressed; default ``PARALLEL_DECODE_MIN_BYTES``); the default 1 decodes everything
+    in this process. Worker processes start as multiprocessing's do (forkserver, else
+    spawn): a script that asks for them keeps its own work under
+    ``if __name__ == "__main__":``.
     """
 
     def __init__(self, paths: Iterable[str | os.PathLike[str]] | str | os.PathLike[str],
-                 *, validate_crcs: bool = True, workers: int | None = None,
+                 *, validate_crcs: bool = True, workers: int = 1,
                  parallel_min_bytes: int | None = None) -> None:
         if isinstance(paths, (str, os.PathLike)):
             paths = [paths]
         paths = list(paths)
         self.validate_crcs = validate_crcs
-        self.workers = default_workers() if workers is None else max(1, int(workers))
+        self.workers = max(1, int(workers))
         self.parallel_min_bytes = (PARALLEL_DECODE_MIN_BYTES if parallel_min_bytes is None
                                    else parallel_min_bytes)
         self.reports: list[FileReport] = []
@@ -760,7 +790,7 @@ class LogReader:
                                ci.message_index_length, ci.compression, ci.uncompressed_size)
                 yield _ChunkTask(str(path), ref, tuple(todo), fields, self.validate_crcs)
 
-        for task, decoded in _in_order(executor, tasks(), _CHUNKS_PER_WORKER * self.workers):
+        for task, decoded in _in_order(executor, tasks(), self.workers):
             hints = {cid: known for cid, _, _, known in task.channels}
             for d in decoded:
                 decoder = decoders[d.topic]

@@ -30,7 +30,7 @@ class CountingPool(ProcessPoolExecutor):
     submitted = 0
 
     def submit(self, fn: Any, /, *args: Any, **kwargs: Any) -> Future[Any]:
-        CountingPool.submitted += 1
+        CountingPool.submitted += len(args[0])  # a hand-out of several chunks
         return super().submit(fn, *args, **kwargs)
 
 

@@ -12,3 +12,8 @@ MAX_DECODE_WORKERS = 4
 #: Below this many bytes of wanted chunks a log is decoded in the calling process (starting
 #: the decoding processes costs about half a second).
 PARALLEL_DECODE_MIN_BYTES = 32 * 1024 * 1024
+
+#: Random walk of the heading error in the autopilot's attitude (rad/sqrt(s)): what the
+#: simulated autopilots report (``sensors.carried``) and what the navigator assumes unless
+#: told otherwise (``EstimatorConfig.heading_walk``).
+AUTOPILOT_HEADING_WALK = 1e-4

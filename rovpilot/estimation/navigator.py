@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rovpilot.defaults import AUTOPILOT_HEADING_WALK
 from rovpilot.estimation.axis_filter import AxisFilter
 from rovpilot.physics.constants import GRAVITY
 from rovpilot.typedefs import StateEstimate
@@ -54,8 +55,14 @@ class EstimatorConfig:
     velocity_sigma: float = 0.02  # m/s (DVL-like velocity)
     range_sigma: float = 0.02  # m
     range_min_cosine: float = 0.7  # beam must be this close to a face's normal
-    range_gate: float = 1.0  # m, innovations larger than this are rejected as outliers
-    heading_sigma: float = 0.0035  # rad (0.2 deg), std of the attitude's heading error
+    range_gate: float = 0.05  # m, plus range_gate_sigmas innovation sigmas: larger
+    # innovations are rejected as outliers (a fish, an echo of another face)
+    range_gate_sigmas: float = 4.0
+    heading_sigma: float = 0.0035  # rad (0.2 deg), std of the attitude's heading error at
+    # the reset; it grows by heading_walk (rad/sqrt(s)) up to heading_sigma_max (nothing
+    # the navigator sees tells it the heading: the autopilot's error wanders)
+    heading_walk: float = AUTOPILOT_HEADING_WALK
+    heading_sigma_max: float = 0.035  # rad (2 deg): a compass-aided heading's error bound
     range_heading_sigmas: float = 3.0  # heading sigmas a sonar's beam is widened by
     range_unknown_beam: float = 0.52  # rad (30 deg), full beam width assumed when a
     # DISTANCE_SENSOR does not report its fov (the widest Ping-class beam)
@@ -80,6 +87,7 @@ class Navigator:
         self.rates = np.zeros(3)
         self._accel_ned = np.zeros(3)
         self._t = 0.0
+        self._t_reset = 0.0
         self._t_attitude = -math.inf
         self.rejected = 0
         self._estimate = StateEstimate()
@@ -96,6 +104,7 @@ class Navigator:
         self.rates[:] = 0.0
         self._accel_ned[:] = 0.0
         self._t = t
+        self._t_reset = t
         self._t_attitude = t
         self.rejected = 0
 
@@ -171,7 +180,7 @@ class Navigator:
         origin_offset = R @ np.asarray(offset_body, dtype=float)
         origin = np.array([a.p for a in self.axes]) + origin_offset
         half = 0.5 * (beam_width if beam_width > 0.0 else c.range_unknown_beam)
-        hit = self._face_hit(origin, b, half)
+        hit = self._face_hit(origin, b, half, self.heading_sigma(t))
         if hit is None:
             return False
         axis, face = hit
@@ -181,25 +190,35 @@ class Navigator:
         off = max(0.0, math.acos(min(1.0, sign * float(b[axis]))) - half)
         measured = face - sign * distance * math.cos(off) - origin_offset[axis]
         f = self.axes[axis]
-        if abs(measured - f.p) > c.range_gate + 3.0 * math.sqrt(f.P00):
+        gate = c.range_gate + c.range_gate_sigmas * math.sqrt(f.P00 + c.range_sigma**2)
+        if abs(measured - f.p) > gate:
             self.rejected += 1
             return False
         f.update_position(measured, c.range_sigma**2)
         return True
 
-    def _face_hit(self, origin: np.ndarray, beam: np.ndarray, half: float
-                  ) -> tuple[int, float] | None:
+    def heading_sigma(self, t: float) -> float:
+        """The std (rad) of the attitude's heading error assumed at time ``t`` (s): the
+        reset's ``heading_sigma`` grown by ``heading_walk`` since, at most
+        ``heading_sigma_max``."""
+        c = self.config
+        grown = c.heading_sigma**2 + c.heading_walk**2 * max(0.0, t - self._t_reset)
+        return min(math.sqrt(grown), max(c.heading_sigma, c.heading_sigma_max))
+
+    def _face_hit(self, origin: np.ndarray, beam: np.ndarray, half: float,
+                  heading_sigma: float) -> tuple[int, float] | None:
         """(axis, coordinate) of the tank face whose return comes first within a beam of
         half-width ``half`` (rad) from ``origin`` (NED), or None when the echo is ambiguous:
-        with the beam's direction off by ``range_heading_sigmas`` heading sigmas, another
-        face could return first (corners, and a beam run along a wall it grazes)."""
+        with the beam's direction off by ``range_heading_sigmas`` times ``heading_sigma``
+        (rad), another face could return first (corners, and a beam run along a wall it
+        grazes)."""
         assert self.tank is not None
         c = self.config
         faces = self.tank.face_distances(origin, beam, half)
         if not faces:
             return None
         _, axis, face = min(faces)
-        allow = c.range_heading_sigmas * c.heading_sigma
+        allow = c.range_heading_sigmas * heading_sigma
         farthest = next((d for d, a, f in self.tank.face_distances(
             origin, beam, max(half - allow, 0.0)) if a == axis and f == face), None)
         if farthest is None:  # a beam that far off would miss this face: ambiguous

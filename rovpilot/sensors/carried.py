@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+from rovpilot.defaults import AUTOPILOT_HEADING_WALK
 from rovpilot.sensors.attitude import AttitudeConfig
 from rovpilot.sensors.rangefinder import PING_BEAM
 
@@ -44,7 +45,7 @@ SONAR_WIDTHS: dict[str, float] = {
 DEFAULT_SONARS: tuple[str, ...] = ("port", "forward", "aft")
 
 #: Heading error random walk of the autopilot's attitude (rad/sqrt(s)).
-HEADING_WALK = 1e-4
+HEADING_WALK = AUTOPILOT_HEADING_WALK
 
 
 def autopilot_attitude(heading_walk: float = HEADING_WALK) -> AttitudeConfig:

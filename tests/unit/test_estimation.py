@@ -127,9 +127,48 @@ def test_echo_is_attributed_to_the_face_the_beam_hits_first() -> None:
     assert [a.p for a in nav.axes] == pytest.approx(before, abs=1e-6)
     yaw = math.radians(55.0)  # now the x component dominates and the x wall is hit first
     nav.update_attitude(0.03, [0, 0, yaw], [0, 0, 0])
-    d = (19.5 - 17.2) / math.sin(yaw)  # truly 0.2 m further along x
+    d = (19.5 - 17.1) / math.sin(yaw)  # truly 0.1 m further along x
     assert nav.update_range(0.04, d, beam, beam_width=NARROW)
     assert nav.axes[0].p > 17.0 and nav.axes[1].p == pytest.approx(5.0, abs=1e-3)
+
+
+def test_heading_uncertainty_grows_since_the_reset_up_to_its_bound() -> None:
+    c = EstimatorConfig(heading_sigma=0.0035, heading_walk=1e-4, heading_sigma_max=0.035)
+    nav = Navigator(c)
+    nav.reset(100.0, [0.0] * 6)
+    assert nav.heading_sigma(100.0) == pytest.approx(0.0035)
+    assert nav.heading_sigma(100.0 + 3600.0) == pytest.approx(math.hypot(0.0035, 6e-3))
+    assert nav.heading_sigma(100.0 + 86400.0) == pytest.approx(math.hypot(0.0035, 0.0294),
+                                                               rel=1e-3)
+    assert nav.heading_sigma(100.0 + 1e6) == 0.035
+
+
+def test_end_wall_echo_mid_cabin_is_trusted_less_as_the_heading_wanders() -> None:
+    """0.5 m from the y = 0 wall, 8 m from the x = 19.5 end wall: right after the reset the
+    narrow forward beam (4 deg) could not reach the side wall first (2.6 deg widened), a
+    day later (heading sigma 1.7 deg, widened to 7.1 deg) it could: the echo no longer
+    fixes x (on a long run the autopilot's heading wandered by 1.6 deg and such echoes,
+    from the side wall, dragged x by 0.8 m)."""
+    from rovpilot.world import cabin
+
+    for t, fused in ((0.0, True), (86400.0, False)):
+        nav = Navigator(tank=cabin())
+        nav.reset(0.0, [11.5, 0.5, 3.0, 0, 0, 0])
+        nav.update_attitude(t, [0, 0, 0.0], [0, 0, 0])
+        assert nav.update_range(t, 8.0, (1.0, 0.0, 0.0), beam_width=NARROW) is fused
+
+
+def test_echo_far_off_a_well_known_position_is_refused() -> None:
+    """The innovation gate is the filter's: 0.3 m off a position known to a centimetre is
+    another face's echo, not a fix (the gate used to be a metre)."""
+    from rovpilot.world import cabin
+
+    nav = Navigator(tank=cabin())
+    nav.reset(0.0, [15.0, 0.5, 3.0, 0, 0, 0])
+    nav.update_attitude(0.01, [0, 0, 0.0], [0, 0, 0])
+    assert not nav.update_range(0.02, 4.8, (1.0, 0.0, 0.0), beam_width=NARROW)
+    assert nav.rejected == 1
+    assert nav.update_range(0.03, 4.53, (1.0, 0.0, 0.0), beam_width=NARROW)  # 3 cm: a fix
 
 
 def test_corner_echo_is_skipped() -> None:

@@ -17,3 +17,11 @@ PARALLEL_DECODE_MIN_BYTES = 32 * 1024 * 1024
 #: simulated autopilots report (``sensors.carried``) and what the navigator assumes unless
 #: told otherwise (``EstimatorConfig.heading_walk``).
 AUTOPILOT_HEADING_WALK = 1e-4
+
+#: How well a vehicle is placed at a mission's start pose when that pose defines the tank
+#: frame (anchor = "start"; m, one sigma of x and y): the navigator starts this unsure, so
+#: the first sonar echoes may move it to where the cabin's walls say it is.
+START_PLACEMENT_SIGMA = 0.25
+#: The navigator's start sigma (m) when its start position is measured (a position source,
+#: the simulator's truth).
+MEASURED_START_SIGMA = 0.01

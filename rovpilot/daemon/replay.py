@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from rovpilot.defaults import MEASURED_START_SIGMA
 from rovpilot.record import messages as m
 from rovpilot.record import topics as tp
 from rovpilot.record.reader import LogReader
@@ -140,7 +141,8 @@ def replay(paths: list[str | Path], controller: str | None = None, gains: str | 
     ctrl_name = controller or meta.get("controller", "mdsmac")
     stack = build_stack(params, ctrl_name, gains or meta.get("gains") or None)
     nav = Navigator(tank=mission.tank)
-    nav.reset(float(f["t"]), np.asarray(f["pose"], dtype=float))
+    nav.reset(float(f["t"]), np.asarray(f["pose"], dtype=float),
+              float(f.get("position_sigma", MEASURED_START_SIGMA)))
     feed = NavigatorFeed(nav, TankFrame(tuple(f["origin"]), float(f["yaw"]), f["how"]),
                          use_position=bool(f.get("use_position", False)),
                          use_velocity=bool(f.get("use_velocity", True)))

@@ -37,6 +37,7 @@ from rovpilot.daemon.supervisor import Failsafe, Supervisor
 from rovpilot.daemon.ticker import Ticker
 from rovpilot.daemon.topside import TopsideWatch
 from rovpilot.daemon.vehicle_link import MODE_FLYING, MODE_STARTING, MODE_STOPPING, VehicleLink
+from rovpilot.defaults import MEASURED_START_SIGMA, START_PLACEMENT_SIGMA
 from rovpilot.estimation import Navigator
 from rovpilot.estimation.feed import NavigatorFeed, TankFrame
 from rovpilot.mission import Mission
@@ -321,10 +322,12 @@ class Daemon:
                               "configured tank origin in the autopilot's local frame")
             x, y = frame.xy(pos.position[0], pos.position[1])
         pose = np.array([x, y, depth.depth, att.roll, att.pitch, ssa(att.yaw + frame.yaw)])
-        self.navigator.reset(t, pose)
+        sigma = START_PLACEMENT_SIGMA if self.s.anchor == "start" else MEASURED_START_SIGMA
+        self.navigator.reset(t, pose, sigma)
         # machine-readable, for `rovpilot replay`: the frame and the navigator's start
         self.event(t, "frame", json.dumps({"origin": list(frame.origin), "yaw": frame.yaw,
                                            "how": frame.how, "t": t, "pose": pose.tolist(),
+                                           "position_sigma": sigma,
                                            "use_position": self.s.use_position,
                                            "use_velocity": self.s.use_velocity}))
         self.feed = NavigatorFeed(self.navigator, frame, use_position=self.s.use_position,

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rovpilot.defaults import AUTOPILOT_HEADING_WALK
+from rovpilot.defaults import AUTOPILOT_HEADING_WALK, MEASURED_START_SIGMA
 from rovpilot.estimation.axis_filter import AxisFilter
 from rovpilot.physics.constants import GRAVITY
 from rovpilot.typedefs import StateEstimate
@@ -92,8 +92,10 @@ class Navigator:
         self.rejected = 0
         self._estimate = StateEstimate()
 
-    def reset(self, t: float, eta0: ArrayLike, position_sigma: float = 0.01) -> None:
-        """Start at time ``t`` (s) from a known pose ``eta0`` (e.g. the mission's start)."""
+    def reset(self, t: float, eta0: ArrayLike,
+              position_sigma: float = MEASURED_START_SIGMA) -> None:
+        """Start at time ``t`` (s) from the pose ``eta0`` (e.g. the mission's start), its
+        position known to ``position_sigma`` (m, one sigma)."""
         e = np.asarray(eta0, dtype=float)
         c = self.config
         for i, axis in enumerate(self.axes):

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from rovpilot.defaults import START_PLACEMENT_SIGMA
 from rovpilot.estimation import EstimatorConfig, Navigator
 from rovpilot.estimation.axis_filter import AxisFilter
 from rovpilot.vehicle import load_preset
@@ -169,6 +170,20 @@ def test_echo_far_off_a_well_known_position_is_refused() -> None:
     assert not nav.update_range(0.02, 4.8, (1.0, 0.0, 0.0), beam_width=NARROW)
     assert nav.rejected == 1
     assert nav.update_range(0.03, 4.53, (1.0, 0.0, 0.0), beam_width=NARROW)  # 3 cm: a fix
+
+
+def test_a_start_placed_by_hand_is_corrected_by_the_first_echoes() -> None:
+    """anchor = "start": the vehicle was put 0.4 m from where the mission starts; started
+    as unsure as such a placement (0.25 m) the navigator takes the wall's word for it."""
+    from rovpilot.world import cabin
+
+    for sigma, fused in ((0.01, False), (START_PLACEMENT_SIGMA, True)):
+        nav = Navigator(tank=cabin())
+        nav.reset(0.0, [15.0, 0.5, 3.0, 0, 0, 0], sigma)
+        nav.update_attitude(0.01, [0, 0, 0.0], [0, 0, 0])
+        assert nav.update_range(0.02, 4.1, (1.0, 0.0, 0.0), beam_width=NARROW) is fused
+        if fused:
+            assert nav.axes[0].p == pytest.approx(15.4, abs=0.01)
 
 
 def test_corner_echo_is_skipped() -> None:

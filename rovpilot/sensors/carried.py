@@ -9,9 +9,9 @@
   whole cabin; a Ping-class beam there would see the side wall from 2.3 m on). Beams in
   the body frame (FRD); widths are sent in DISTANCE_SENSOR's horizontal/vertical fov.
 - Attitude as ArduSub's EKF reports it with its compass: white noise and a slow heading
-  random walk (``HEADING_WALK``), no constant drift rate (a drift rate is the unaided
-  gyro's; the compass removes it, and a steady heading error makes every sonar fix a wrong
-  coordinate).
+  random walk (``defaults.AUTOPILOT_HEADING_WALK``, which the navigator assumes too), no
+  constant drift rate (a drift rate is the unaided gyro's; the compass removes it, and a
+  steady heading error makes every sonar fix a wrong coordinate).
 """
 
 from __future__ import annotations
@@ -44,11 +44,8 @@ SONAR_WIDTHS: dict[str, float] = {
 #: The sonars a simulated vehicle carries unless told otherwise (names of ``SONAR_BEAMS``).
 DEFAULT_SONARS: tuple[str, ...] = ("port", "forward", "aft")
 
-#: Heading error random walk of the autopilot's attitude (rad/sqrt(s)).
-HEADING_WALK = AUTOPILOT_HEADING_WALK
 
-
-def autopilot_attitude(heading_walk: float = HEADING_WALK) -> AttitudeConfig:
+def autopilot_attitude(heading_walk: float = AUTOPILOT_HEADING_WALK) -> AttitudeConfig:
     """The autopilot's attitude model (see the module docstring); ``heading_walk`` in
     rad/sqrt(s)."""
     return AttitudeConfig(heading_drift_rate=0.0, heading_walk=heading_walk)

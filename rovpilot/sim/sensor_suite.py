@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rovpilot.defaults import AUTOPILOT_HEADING_WALK
 from rovpilot.estimation import EstimatorConfig, Navigator
 from rovpilot.estimation.feed import NavigatorFeed
 from rovpilot.link import encode
@@ -36,7 +37,6 @@ from rovpilot.sensors import (
 )
 from rovpilot.sensors.carried import (
     DEFAULT_SONARS,
-    HEADING_WALK,
     SONAR_BEAMS,
     SONAR_WIDTHS,
     autopilot_attitude,
@@ -59,7 +59,7 @@ class SensorSetup:
     sonar_rate: float = 10.0
     sonars: tuple[str, ...] = DEFAULT_SONARS
     dvl: bool = True
-    heading_walk: float = HEADING_WALK
+    heading_walk: float = AUTOPILOT_HEADING_WALK
 
     def __post_init__(self) -> None:
         unknown = [s for s in self.sonars if s not in SONAR_BEAMS]

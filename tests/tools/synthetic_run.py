@@ -15,6 +15,7 @@ from pathlib import Path
 
 import msgspec
 import numpy as np
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from rovpilot.record import topics as tp
@@ -108,3 +109,14 @@ def write_synthetic_run(
                 progress(int(idx.size))
         writer.finish()
     return n_total
+
+
+def damage_chunk(path: Path, index: int) -> int:
+    """Flip one byte in the middle of the ``index``-th chunk of the MCAP file ``path`` (so
+    its CRC no longer matches); returns the chunk's start offset (bytes)."""
+    with open(path, "rb") as f:
+        chunk = make_reader(f).get_summary().chunk_indexes[index]
+    data = bytearray(path.read_bytes())
+    data[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    return int(chunk.chunk_start_offset)

@@ -23,7 +23,7 @@ from rovpilot.record import Recorder
 from rovpilot.record import messages as m
 from rovpilot.record import topics as tp
 
-from tools.synthetic_run import write_synthetic_run
+from tools.synthetic_run import damage_chunk, write_synthetic_run
 
 MS = 1_000_000
 
@@ -233,18 +233,12 @@ def test_cli_table_subprocess(tmp_path: Path) -> None:
 
 def test_corrupted_chunk_is_a_named_error(tmp_path: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
-    from mcap.reader import make_reader
-
     path = tmp_path / "run.mcap"
     write_synthetic_run(path, 0.05, chunk_size=16384)
-    with open(path, "rb") as f:
-        chunk = make_reader(f).get_summary().chunk_indexes[2]
-    data = bytearray(path.read_bytes())
-    data[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0xFF
-    path.write_bytes(bytes(data))
+    offset = damage_chunk(path, 2)
     assert main(["analyze", str(path), "--no-progress"]) == 1
     err = capsys.readouterr().err
-    assert str(path) in err and f"chunk at byte {chunk.chunk_start_offset}" in err
+    assert str(path) in err and f"chunk at byte {offset}" in err
 
 
 def test_parallel_producers_files_interleave(tmp_path: Path) -> None:

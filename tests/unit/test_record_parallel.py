@@ -17,7 +17,7 @@ from rovpilot.record import messages as m
 from rovpilot.record import reader as reader_module
 from rovpilot.record import topics as tp
 
-from tools.synthetic_run import write_synthetic_run
+from tools.synthetic_run import damage_chunk, write_synthetic_run
 
 MS = 1_000_000
 TOPICS = [tp.REFERENCE, tp.ESTIMATE, tp.TRUTH, tp.CONTROL_INTERNAL, tp.THRUSTER_COMMAND,
@@ -127,24 +127,22 @@ def test_workers_give_the_same_arrays(tmp_path: Path) -> None:
         _assert_same(here[topic], there[topic])
 
 
-def test_analysis_is_the_same_with_workers(tmp_path: Path,
+def test_analysis_is_the_same_with_workers(tmp_path: Path, counting_pool: type[CountingPool],
                                            monkeypatch: pytest.MonkeyPatch) -> None:
     path = tmp_path / "run.mcap"
     write_synthetic_run(path, 0.25, chunk_size=16384)
     alone, _ = analyze_run([path], workers=1)
+    assert counting_pool.submitted == 0
     monkeypatch.setattr(reader_module, "PARALLEL_DECODE_MIN_BYTES", 0)
     shared, _ = analyze_run([path], workers=2)
+    assert counting_pool.submitted > 10  # the workers decoded it
     assert shared == alone and alone["samples"] > 1000
 
 
 def test_a_damaged_chunk_is_the_same_named_error(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
     write_synthetic_run(path, 0.05, chunk_size=16384)
-    with open(path, "rb") as f:
-        chunk = make_reader(f).get_summary().chunk_indexes[2]
-    data = bytearray(path.read_bytes())
-    data[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0xFF
-    path.write_bytes(bytes(data))
+    offset = damage_chunk(path, 2)
     errors = []
     for workers in (1, 2):
         reader = LogReader([path], workers=workers, parallel_min_bytes=0)
@@ -152,7 +150,7 @@ def test_a_damaged_chunk_is_the_same_named_error(tmp_path: Path) -> None:
             reader.read_topics([tp.REFERENCE, tp.ESTIMATE])
         errors.append(str(caught.value))
     assert errors[0] == errors[1]
-    assert str(path) in errors[1] and f"chunk at byte {chunk.chunk_start_offset}" in errors[1]
+    assert str(path) in errors[1] and f"chunk at byte {offset}" in errors[1]
 
 
 def test_short_logs_stay_in_this_process(tmp_path: Path,

@@ -101,6 +101,12 @@ def test_analyze_plot_into_a_file_or_unwritable_dir(tmp_path: Path, log: Path) -
                           "--plot", "not writable")
 
 
+@pytest.mark.parametrize("workers", ["0", "-2", "two"])
+def test_analyze_refuses_a_worker_count_that_is_not_a_positive_integer(
+        log: Path, workers: str) -> None:
+    assert_user_error(rovpilot("analyze", str(log), "--workers", workers), 2, "--workers")
+
+
 def test_logs_that_cannot_be_used_exit_2_everywhere(tmp_path: Path) -> None:
     text = tmp_path / "notes.txt"
     text.write_text("hello\n")
